@@ -1,0 +1,19 @@
+"""swarmdelay: swarms with range-dependent communication delay.
+
+The pure core (no rclpy): the model's parameters, the pairwise kernels, the delay history,
+the integrators, the in-process simulator and the analysis. ROS nodes, the CLI and file
+formats are adapters around it.
+"""
+from .errors import ConfigError, DataError, ParameterError, SwarmError
+from .params import SwarmParams
+from .initial import InitialState, initial_state
+from .closed_forms import CircularState, collapsed_state, collapsed_states, ring_state
+from .simulator import SimulationResult, Simulator, simulate
+
+__all__ = [
+    "SwarmError", "ParameterError", "ConfigError", "DataError",
+    "SwarmParams", "InitialState", "initial_state",
+    "CircularState", "ring_state", "collapsed_state", "collapsed_states",
+    "Simulator", "SimulationResult", "simulate",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,58 @@
+"""The run summary every command prints: classification of the post-transient window.
+
+``analyze_run`` takes the series a run produces (the in-process simulator, the live
+monitor, or a bag read back) and returns one JSON-ready dict, so all three agree.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .classify import classify
+
+#: By default the first half of a run is transient.
+DEFAULT_TRANSIENT_FRACTION = 0.5
+
+
+def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
+                t: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
+                transient: float | None = None,
+                delayed_fraction: np.ndarray | None = None) -> dict[str, Any]:
+    """Classify a run after ``transient`` time units (default: half of it).
+
+    Parameters
+    ----------
+    com_t, com, com_velocity : (S,), (S, 2), (S, 2) the CoM series (every step or so)
+    t, positions, velocities : (K,), (K, N, 2), (K, N, 2) agent snapshots
+    delayed_fraction : (S,) optional, fraction of pairs delivered delayed per CoM sample
+    """
+    com_t = np.asarray(com_t, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if len(com_t) < 16:
+        raise ValueError(f"analysis needs at least 16 centre-of-mass samples, got {len(com_t)}")
+    t0, t1 = float(com_t[0]), float(com_t[-1])
+    if transient is None:
+        transient = DEFAULT_TRANSIENT_FRACTION * (t1 - t0)
+    if transient < 0 or transient >= t1 - t0:
+        raise ValueError(f"transient={transient:g} must be in [0, {t1 - t0:g}) (the run's length)")
+    w = com_t >= t0 + transient
+    ws = t >= t0 + transient
+    if ws.sum() < 1:
+        ws = np.zeros(len(t), bool)
+        ws[-1] = True
+    c = classify(com_t[w], np.asarray(com)[w], np.asarray(com_velocity)[w],
+                 np.asarray(positions)[ws], np.asarray(velocities)[ws])
+    out = c.to_dict()
+    out["transient"] = float(transient)
+    if delayed_fraction is not None:
+        df = np.asarray(delayed_fraction, dtype=float)[w]
+        out["metrics"]["delayed_fraction"] = float(np.nanmean(df))
+    return out
+
+
+def summarize(result, transient: float | None = None) -> dict[str, Any]:
+    """:func:`analyze_run` of a :class:`~swarmdelay.simulator.SimulationResult`."""
+    return analyze_run(result.com_t, result.com, result.com_velocity, result.t,
+                       result.positions, result.velocities, transient,
+                       result.delayed_fraction)

@@ -1,0 +1,91 @@
+"""``swarm simulate``: the in-process simulator, a summary, optionally the trajectory."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import common
+
+OPTIONS = {"save_every": 10, "transient": None, "out": None}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="run the swarm in-process and classify its state",
+        description="Integrate the range-dependent-delay swarm (no ROS) and print the state "
+                    "classification of the post-transient window. Parameters come from the "
+                    "built-in defaults (the paper's N=150, a=2, tau=1.75, eps=0.25), a YAML "
+                    "config and flags, in that order of precedence.",
+)
+    common.add_config_argument(p)
+    common.add_param_flags(p)
+    g = p.add_argument_group("run options")
+    g.add_argument("--out", default=None, metavar="TRAJ.npz",
+                   help="save t, positions, velocities (and the CoM series) to this .npz")
+    g.add_argument("--save-every", dest="save_every", type=int, default=None, metavar="K",
+                   help="keep every K-th step of the agent states (default 10)")
+    g.add_argument("--transient", type=float, default=None, metavar="T",
+                   help="time units discarded before classifying (default: half the run)")
+    common.add_output_flags(p)
+    p.set_defaults(func=run)
+
+
+def human_summary(summary: dict) -> str:
+    m = summary["metrics"]
+    p = summary["params"]
+    k = "sharp" if p["k"] is None else p["k"]
+    lines = [
+        f"swarm N={p['n_agents']} a={p['a']} tau={p['tau']} eps={p['eps']} k={k} "
+        f"c_r={p['c_r']} dt={p['dt']} t_end={p['t_end']} seed={p['seed']} ({p['integrator']})",
+        f"  state     {summary['state']}   ({m['frac_ccw']:.0%} ccw / {m['frac_cw']:.0%} cw, "
+        f"{m['n_clusters']} clusters, ring radius {m['ring_radius']:.3f}, "
+        f"polarization {m['polarization']:.2f})",
+        f"  dynamics  {summary['dynamics']}" + (f" (p={summary['lock_period']})" if summary['lock_period'] else "")
+        + f"   (CoM rms speed {m['com_speed_rms']:.2e}, amplitude {m['com_amplitude']:.2e}, "
+          f"f1={_f(m['com_f1'])}, f2={_f(m['com_f2'])})",
+        f"  window    t = {m['window'][0]:g} .. {m['window'][1]:g}; "
+        f"{m['section_points']} section points; delayed pairs {m.get('delayed_fraction', float('nan')):.1%}",
+    ]
+    if summary.get("wall_time_s") is not None:
+        lines.append(f"  wall      {summary['wall_time_s']:.1f} s "
+                     f"({1e3 * summary['wall_time_s'] / p['t_end']:.1f} ms per time unit)")
+    if summary.get("out"):
+        lines.append(f"  saved     {summary['out']}")
+    return "\n".join(lines)
+
+
+def _f(x) -> str:
+    return "-" if x is None else f"{x:.4f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    params, opts = common.resolve(args, OPTIONS)
+    from ..errors import ConfigError
+    save_every = opts["save_every"]
+    if not isinstance(save_every, int) or isinstance(save_every, bool) or save_every < 1:
+        raise ConfigError(f"invalid save_every={save_every!r}: must be an integer >= 1")
+    if opts["out"]:
+        common.check_writable(opts["out"], "--out")
+    from ..analysis import summarize
+    from ..simulator import Simulator
+    from ..trajectory import save_trajectory
+    common.log(f"simulate: N={params.n_agents} eps={params.eps} t_end={params.t_end} "
+               f"dt={params.dt} ({params.n_steps} steps, {params.integrator})", args.quiet)
+    sim = Simulator(params)
+    progress = common.Progress("simulate", enabled=not args.quiet, unit_dt=params.dt)
+    result = sim.run(save_every=save_every, progress=progress)
+    if opts["out"]:
+        save_trajectory(opts["out"], result)
+    try:
+        summary = summarize(result, opts["transient"])
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    summary = {"command": "simulate", "success": result.success, "message": result.message,
+               **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
+               "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),
+               "out": opts["out"]}
+    if args.json:
+        common.emit_json(summary)
+    else:
+        print(human_summary(summary))
+    return 0 if result.success else 1

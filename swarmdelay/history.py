@@ -1,0 +1,103 @@
+"""Bounded delay history: the last tau/dt + 1 grid states of every agent.
+
+Memory is fixed at ``2 (m + 1) N 2`` doubles for ``m = tau/dt`` whatever the run length.
+Grid index ``n`` means time ``n dt``; the buffer starts out holding indices ``-m ... 0``,
+the initial history. By default that history is constant, ``r(s) = r(0)`` and
+``r'(s) = 0`` for ``s < 0`` (the swarm sat still before the start); the ring and
+collapsed initial conditions bring their exact past instead.
+
+Off-grid times (the half steps of RK4) are read by cubic Hermite interpolation from the
+stored positions and velocities, accurate to O(dt^4).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# Hermite basis at theta = 1/2: p = h00 p0 + h10 dt v0 + h01 p1 + h11 dt v1
+_H_HALF = (0.5, 0.125, 0.5, -0.125)
+
+
+class DelayBuffer:
+    """Ring buffer of positions and velocities on the time grid.
+
+    Parameters
+    ----------
+    delay_steps : int
+        m = tau / dt; the buffer keeps grid indices ``newest - m ... newest``.
+    positions, velocities : (N, 2) array
+        State at grid index 0 (t = 0).
+    dt : float
+        Step, used by the Hermite interpolation.
+    past_positions, past_velocities : (m + 1, N, 2) array, optional
+        States at grid indices ``-m ... 0``; the last entry must be the state at t = 0.
+        Default: constant history.
+    """
+
+    def __init__(self, delay_steps: int, positions: np.ndarray, velocities: np.ndarray,
+                 dt: float, past_positions: np.ndarray | None = None,
+                 past_velocities: np.ndarray | None = None):
+        self.m = int(delay_steps)
+        self.dt = float(dt)
+        self._len = self.m + 1
+        n = positions.shape[0]
+        self._pos = np.empty((self._len, n, 2))
+        self._vel = np.empty((self._len, n, 2))
+        self.newest = 0
+        if past_positions is None:
+            past_positions = np.broadcast_to(positions, (self._len, n, 2))
+            past_velocities = np.zeros((self._len, n, 2))
+        if past_positions.shape != (self._len, n, 2) or past_velocities.shape != (self._len, n, 2):
+            raise ValueError(f"history must have shape {(self._len, n, 2)}, got "
+                             f"{past_positions.shape} and {past_velocities.shape}")
+        for idx in range(-self.m, 1):
+            self._pos[idx % self._len] = past_positions[idx + self.m]
+            self._vel[idx % self._len] = past_velocities[idx + self.m]
+        # the state at t = 0 is the one given, whatever the history says
+        self._pos[0] = positions
+        self._vel[0] = velocities
+
+    def push(self, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Store the state of grid index ``newest + 1`` (forgets ``newest - m``)."""
+        self.newest += 1
+        slot = self.newest % self._len
+        self._pos[slot] = positions
+        self._vel[slot] = velocities
+
+    def _slot(self, index: int) -> int:
+        if index > self.newest or index < self.newest - self.m:
+            raise IndexError(f"grid index {index} not in buffer "
+                             f"[{self.newest - self.m}, {self.newest}]")
+        return index % self._len
+
+    def position(self, index: int) -> np.ndarray:
+        """Positions (N, 2) at grid index ``index`` (a read-only view)."""
+        return self._pos[self._slot(index)]
+
+    def velocity(self, index: int) -> np.ndarray:
+        """Velocities (N, 2) at grid index ``index``."""
+        return self._vel[self._slot(index)]
+
+    def position_half(self, index: int) -> np.ndarray:
+        """Positions at grid index ``index + 1/2`` by cubic Hermite interpolation."""
+        s0, s1 = self._slot(index), self._slot(index + 1)
+        h00, h10, h01, h11 = _H_HALF
+        dt = self.dt
+        return (h00 * self._pos[s0] + (h10 * dt) * self._vel[s0]
+                + h01 * self._pos[s1] + (h11 * dt) * self._vel[s1])
+
+    def delayed(self, n: int, c: float) -> np.ndarray:
+        """Positions at time ``(n + c) dt - tau`` for a stage offset c in {0, 1/2, 1}.
+
+        Needs m >= 1 (with tau = 0 the delayed position is the stage position itself).
+        """
+        if c == 0.0:
+            return self.position(n - self.m)
+        if c == 1.0:
+            return self.position(n + 1 - self.m)
+        if c == 0.5:
+            return self.position_half(n - self.m)
+        raise ValueError(f"stage offset c={c} not supported by the delay buffer")
+
+    @property
+    def nbytes(self) -> int:
+        return self._pos.nbytes + self._vel.nbytes

@@ -1,0 +1,225 @@
+"""The one validated parameter object of the swarm model.
+
+The names are the paper's symbols (Schwartz et al., "Torus bifurcations of large-scale
+swarms having range dependent communication delay"):
+
+======================  ==========================================================
+``n_agents``            N, number of agents (>= 2)
+``a``                   harmonic coupling strength; each pair attracts with a/N
+``tau``                 communication delay tau (time units), a whole number of dt
+``eps``                 range radius epsilon: a sender whose delayed position lies
+                        farther than eps from the receiver is delivered delayed
+``k``                   steepness of the smoothed Heaviside ``arctan(k x)/pi + 1/2``;
+                        ``None`` selects the sharp step H(x) = 1 for x > 0 else 0
+``c_r``, ``l_r``        repulsion potential ``c_r exp(-d/l_r)`` (never delayed)
+``repulsion_scaling``   ``"none"``: repulsion force as written in the paper's Eq. (2),
+                        ``(c_r/l_r) exp(-d/l_r)`` per neighbour; ``"per_n"``: divided
+                        by N like the attraction
+``kappa``               acceleration factor kappa_i; one number, or one per agent
+``dt``                  integration step (time units)
+``t_end``               simulated duration (time units)
+``seed``                seed of the random initial condition
+``integrator``          ``"heun"`` (default, order 2), ``"rk4"`` (order 4) or
+                        ``"euler"`` (order 1)
+``initial``             ``"disc"``, ``"ring"``, ``"collapsed"`` or ``"file"``
+``init_radius``         disc radius (``disc``) or ring radius (``ring``; ``None``
+                        means the closed-form radius)
+``init_speed``          largest initial speed in the ``disc`` condition
+``init_file``           ``.npz`` with ``positions`` and ``velocities`` (``file``)
+======================  ==========================================================
+
+Initial history: the swarm is taken to have sat still at its initial positions for all
+``t < 0``; every message "sent" before ``t = 0`` carries ``r_j(0)``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+from .errors import ConfigError, ParameterError
+
+INTEGRATORS = ("euler", "heun", "rk4")
+INITIAL_KINDS = ("disc", "ring", "collapsed", "file")
+REPULSION_SCALINGS = ("none", "per_n")
+
+#: Relative tolerance for "tau is a whole number of steps".
+_STEP_TOL = 1e-9
+
+
+def _finite(name: str, value: Any, *, low: float | None = None, low_open: bool = False,
+            high: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, value, "must be a real number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(name, value, "must be finite (not NaN or inf)")
+    if low is not None:
+        if low_open and value <= low:
+            raise ParameterError(name, value, f"must be > {low:g}")
+        if not low_open and value < low:
+            raise ParameterError(name, value, f"must be >= {low:g}")
+    if high is not None and value > high:
+        raise ParameterError(name, value, f"must be <= {high:g}")
+    return value
+
+
+def _integer(name: str, value: Any, *, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ParameterError(name, value, "must be an integer")
+    value = int(value)
+    if value < low:
+        raise ParameterError(name, value, f"must be an integer >= {low}")
+    return value
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ParameterError(name, value, "must be one of " + ", ".join(allowed))
+    return value
+
+
+@dataclass(frozen=True)
+class SwarmParams:
+    """Parameters of the range-dependent-delay swarm, validated on construction.
+
+    The model (paper Eqs. Ci and agenti_range), for agent i with position r_i in the plane::
+
+        r_i'' = kappa_i (1 - |r_i'|^2) r_i'
+                - kappa_i (a/N) sum_{j != i} (r_i - x_ij)
+                + kappa_i s (c_r/l_r) sum_{j != i} exp(-|r_i - r_j|/l_r) (r_i - r_j)/|r_i - r_j|
+
+        x_ij = H(D_ij - eps) r_j(t - tau) + (1 - H(D_ij - eps)) r_j(t),
+        D_ij = |r_i(t) - r_j(t - tau)|,
+
+    with s = 1 (``repulsion_scaling="none"``) or s = 1/N (``"per_n"``). Time is in the
+    paper's units (the free agent's relaxation time); lengths in units where the free
+    agent's speed is 1.
+
+    Raises
+    ------
+    ParameterError
+        naming the field, the value and what is allowed.
+    """
+
+    n_agents: int = 150
+    a: float = 2.0
+    tau: float = 1.75
+    eps: float = 0.25
+    k: float | None = None
+    c_r: float = 0.0
+    l_r: float = 0.05
+    repulsion_scaling: str = "none"
+    kappa: float | tuple[float, ...] = 1.0
+    dt: float = 0.01
+    t_end: float = 300.0
+    seed: int = 0
+    integrator: str = "heun"
+    initial: str = "disc"
+    init_radius: float | None = None
+    init_speed: float = 1.0
+    init_file: str | None = None
+
+    def __post_init__(self) -> None:
+        set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
+        set_("n_agents", _integer("n_agents", self.n_agents, low=2))
+        set_("a", _finite("a", self.a, low=0.0))
+        set_("tau", _finite("tau", self.tau, low=0.0))
+        set_("eps", _finite("eps", self.eps, low=0.0))
+        if self.k is not None:
+            set_("k", _finite("k", self.k, low=0.0, low_open=True))
+        set_("c_r", _finite("c_r", self.c_r, low=0.0))
+        set_("l_r", _finite("l_r", self.l_r, low=0.0, low_open=True))
+        _choice("repulsion_scaling", self.repulsion_scaling, REPULSION_SCALINGS)
+        set_("kappa", self._check_kappa(self.kappa))
+        set_("dt", _finite("dt", self.dt, low=0.0, low_open=True))
+        set_("t_end", _finite("t_end", self.t_end, low=0.0, low_open=True))
+        if self.t_end < self.dt:
+            raise ParameterError("t_end", self.t_end, f"must be at least one step dt={self.dt:g}")
+        set_("seed", _integer("seed", self.seed, low=0))
+        _choice("integrator", self.integrator, INTEGRATORS)
+        _choice("initial", self.initial, INITIAL_KINDS)
+        if self.init_radius is not None:
+            set_("init_radius", _finite("init_radius", self.init_radius, low=0.0, low_open=True))
+        set_("init_speed", _finite("init_speed", self.init_speed, low=0.0))
+        if self.initial == "file" and not self.init_file:
+            raise ParameterError("init_file", self.init_file,
+                                 "a path to an .npz file is required when initial='file'")
+        steps = self.tau / self.dt
+        if abs(steps - round(steps)) > _STEP_TOL * max(1.0, steps):
+            raise ParameterError(
+                "tau", self.tau,
+                f"must be a whole number of steps dt={self.dt:g} (tau/dt = {steps:.6g})")
+
+    def _check_kappa(self, kappa: Any) -> float | tuple[float, ...]:
+        if isinstance(kappa, (list, tuple)) or (hasattr(kappa, "shape") and getattr(kappa, "ndim", 0) == 1):
+            values = tuple(_finite("kappa", float(x), low=0.0, low_open=True) for x in kappa)
+            if len(values) != self.n_agents:
+                raise ParameterError("kappa", f"<{len(values)} values>",
+                                     f"a per-agent kappa needs n_agents={self.n_agents} values")
+            return values
+        return _finite("kappa", kappa, low=0.0, low_open=True)
+
+    # ---- derived quantities -------------------------------------------------------
+    @property
+    def delay_steps(self) -> int:
+        """tau / dt, the delay as a whole number of steps."""
+        return int(round(self.tau / self.dt))
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps of a run of duration ``t_end`` (rounded to the nearest)."""
+        return max(1, int(round(self.t_end / self.dt)))
+
+    @property
+    def sharp(self) -> bool:
+        """True when H is the sharp Heaviside step (``k is None``)."""
+        return self.k is None
+
+    @property
+    def a_eff(self) -> float:
+        """a' = a (N-1)/N, the coupling a single agent feels when the sum skips j = i."""
+        return self.a * (self.n_agents - 1) / self.n_agents
+
+    @property
+    def repulsion_factor(self) -> float:
+        """Prefactor of sum_j exp(-d/l_r) (r_i-r_j)/d in the acceleration."""
+        scale = 1.0 / self.n_agents if self.repulsion_scaling == "per_n" else 1.0
+        return scale * self.c_r / self.l_r
+
+    def replace(self, **changes: Any) -> "SwarmParams":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain mapping of every field (kappa as list), ready for YAML/JSON."""
+        out = dataclasses.asdict(self)
+        if isinstance(self.kappa, tuple):
+            out["kappa"] = list(self.kappa)
+        return out
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "config") -> "SwarmParams":
+        """Build from a mapping (a parsed YAML file); unknown keys are an error.
+
+        ``k`` also accepts the string ``"sharp"`` (same as ``None``).
+        """
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; "
+                              f"known keys are {', '.join(sorted(known))}")
+        values = dict(values)
+        if isinstance(values.get("k"), str):
+            if values["k"].strip().lower() != "sharp":
+                raise ParameterError("k", values["k"], "must be a number > 0 or 'sharp'")
+            values["k"] = None
+        return cls(**values)
+
+
+PARAM_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SwarmParams))

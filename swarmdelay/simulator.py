@@ -1,0 +1,141 @@
+"""In-process simulator: the agents' and the network's side of every step in one loop."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .initial import InitialState, initial_state
+from .params import SwarmParams
+from .stepper import GroupStepper, NetworkSide
+
+#: progress(step_done, n_steps) — called about every ``progress_every`` steps.
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass
+class SimulationResult:
+    """A finished run.
+
+    Attributes
+    ----------
+    params : SwarmParams
+    t : (S,) sample times (every ``save_every`` steps, t = 0 included).
+    positions, velocities : (S, N, 2) agent states at those times.
+    com_t : (n_steps + 1,) every grid time.
+    com, com_velocity : (n_steps + 1, 2) centre of mass R(t) and R'(t) at every step.
+    delayed_fraction : (n_steps + 1,) fraction of ordered pairs (i, j != i) delivered
+        delayed at stage 0 of each step (the last entry repeats the one before).
+    wall_time : seconds of wall clock spent stepping.
+    success, message : whether the run completed; why not.
+    """
+
+    params: SwarmParams
+    t: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    com_t: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    delayed_fraction: np.ndarray
+    wall_time: float
+    success: bool = True
+    message: str = "completed"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def save_every(self) -> int:
+        if len(self.t) < 2:
+            return 1
+        return int(round((self.t[1] - self.t[0]) / self.params.dt))
+
+
+class Simulator:
+    """Integrates :class:`SwarmParams` from its initial condition.
+
+    The state after ``run`` stays in the object, so ``run`` can be called again to go on.
+    """
+
+    def __init__(self, params: SwarmParams, initial: InitialState | None = None):
+        self.params = params
+        init = initial if initial is not None else initial_state(params)
+        self.initial = init
+        n = params.n_agents
+        self.indices = np.arange(n, dtype=np.int64)
+        self.agents = GroupStepper(params, self.indices, init.positions, init.velocities)
+        self.network = NetworkSide(params, self.agents.r, self.agents.v,
+                                   init.past_positions, init.past_velocities)
+        self._pairs = n * (n - 1)
+
+    @property
+    def step_index(self) -> int:
+        return self.agents.n
+
+    def step(self) -> float:
+        """Advance one dt; returns the delayed fraction at stage 0."""
+        agents, net = self.agents, self.network
+        n = agents.n
+        frac = 0.0
+        for s in range(agents.stages):
+            rs, _ = agents.stage_state(s)
+            attr, rep, hsum = net.coupling(n, agents.stage_c(s), rs, self.indices, rs)
+            if s == 0:
+                frac = float(hsum.sum()) / self._pairs
+            agents.absorb(s, attr, rep)
+        r, v = agents.finish()
+        net.push(r, v)
+        return frac
+
+    def run(self, n_steps: int | None = None, save_every: int = 1,
+            progress: ProgressFn | None = None, progress_every: int = 1000) -> SimulationResult:
+        """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``."""
+        p = self.params
+        n_steps = p.n_steps if n_steps is None else int(n_steps)
+        if save_every < 1:
+            raise ValueError(f"save_every={save_every}: must be >= 1")
+        n_save = n_steps // save_every + 1
+        n = p.n_agents
+        t0 = self.agents.n * p.dt
+        pos = np.empty((n_save, n, 2))
+        vel = np.empty((n_save, n, 2))
+        com = np.empty((n_steps + 1, 2))
+        comv = np.empty((n_steps + 1, 2))
+        frac = np.empty(n_steps + 1)
+        pos[0], vel[0] = self.agents.r, self.agents.v
+        com[0], comv[0] = self.agents.r.mean(axis=0), self.agents.v.mean(axis=0)
+        success, message = True, "completed"
+        start = time.perf_counter()
+        k = 0
+        for k in range(1, n_steps + 1):
+            frac[k - 1] = self.step()
+            r, v = self.agents.r, self.agents.v
+            com[k] = r.mean(axis=0)
+            comv[k] = v.mean(axis=0)
+            if k % save_every == 0:
+                pos[k // save_every], vel[k // save_every] = r, v
+            if progress is not None and k % progress_every == 0:
+                progress(k, n_steps)
+            if not np.isfinite(com[k]).all():
+                success, message = False, f"state became non-finite at step {k} (t={t0 + k * p.dt:g})"
+                break
+        wall = time.perf_counter() - start
+        last = k if success else k - 1
+        if success:  # the final state starts no step: repeat the last fraction
+            frac[last] = frac[last - 1] if last >= 1 else np.nan
+        n_kept = last // save_every + 1
+        if progress is not None:
+            progress(last, n_steps)
+        return SimulationResult(
+            params=p,
+            t=t0 + p.dt * save_every * np.arange(n_kept),
+            positions=pos[:n_kept], velocities=vel[:n_kept],
+            com_t=t0 + p.dt * np.arange(last + 1), com=com[:last + 1], com_velocity=comv[:last + 1],
+            delayed_fraction=frac[:last + 1], wall_time=wall, success=success, message=message)
+
+
+def simulate(params: SwarmParams, save_every: int = 1, progress: ProgressFn | None = None,
+             initial: InitialState | None = None) -> SimulationResult:
+    """Run ``params`` from its initial condition for ``params.t_end``."""
+    return Simulator(params, initial).run(save_every=save_every, progress=progress)
