@@ -1,0 +1,48 @@
+"""The swarm's ROS 2 topics: names, standard message types and what each carries.
+
+Pure data (no rclpy import), shared by the nodes, the recorder, ``swarm analyze`` and
+``swarm replay``. All frames are ``world``; all stamps are simulated time
+``t = step * dt`` (``builtin_interfaces/Time``), so log times in a bag come from stamps.
+
+Recorded (the bag of a run, what ``swarm analyze`` reads)
+---------------------------------------------------------
+``/clock``            rosgraph_msgs/msg/Clock          simulated time, every recorded step
+``/swarm/states``     sensor_msgs/msg/PointCloud2      whole-swarm state every ``record_every``
+                                                       steps: one point per agent, fields
+                                                       x, y, z (=0), vx, vy (float64) and id
+                                                       (uint32); Foxglove draws it as points
+``/swarm/com``        nav_msgs/msg/Odometry            centre of mass R (pose.position) and
+                                                       its velocity R' (twist.linear) every
+                                                       step; ``pose.covariance[0]`` carries
+                                                       the fraction of pairs delivered delayed
+``/swarm/poincare``   geometry_msgs/msg/PointStamped   one message per crossing of the
+                                                       drift-immune CoM velocity section
+``/swarm/poses``      geometry_msgs/msg/PoseArray      agent poses (heading = velocity
+                                                       direction) for Foxglove, every
+                                                       ``record_every`` steps
+``/swarm/status``     diagnostic_msgs/msg/DiagnosticArray  live classification (state,
+                                                       dynamics, metrics as key/values)
+
+Metadata records in the bag: ``swarm_params`` (the SwarmParams as strings) and
+``swarm_run`` (layout, record_every, software version).
+"""
+from __future__ import annotations
+
+FRAME_ID = "world"
+
+CLOCK = ("/clock", "rosgraph_msgs/msg/Clock")
+STATES = ("/swarm/states", "sensor_msgs/msg/PointCloud2")
+COM = ("/swarm/com", "nav_msgs/msg/Odometry")
+POINCARE = ("/swarm/poincare", "geometry_msgs/msg/PointStamped")
+POSES = ("/swarm/poses", "geometry_msgs/msg/PoseArray")
+STATUS = ("/swarm/status", "diagnostic_msgs/msg/DiagnosticArray")
+
+RECORDED = (CLOCK, STATES, COM, POINCARE, POSES, STATUS)
+
+#: field layout of /swarm/states points: (name, offset bytes, PointField datatype, count)
+STATE_FIELDS = (("x", 0, 8, 1), ("y", 8, 8, 1), ("z", 16, 8, 1),
+                ("vx", 24, 8, 1), ("vy", 32, 8, 1), ("id", 40, 6, 1))
+STATE_POINT_STEP = 48  # 44 bytes of fields, padded so doubles stay 8-aligned
+
+METADATA_PARAMS = "swarm_params"
+METADATA_RUN = "swarm_run"
