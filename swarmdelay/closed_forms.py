@@ -56,10 +56,12 @@ class CircularState:
         return 2.0 * math.pi / self.omega
 
 
-def ring_state(params: SwarmParams) -> CircularState:
+def ring_state(params: SwarmParams, strict: bool = True) -> CircularState:
     """The splay ring of ``params`` (uniform kappa), on the branch eps selects.
 
-    Raises ParameterError when eps puts some pairs on each branch (no closed form).
+    When 0 < eps <= 2 rho some pairs are on each branch and there is no closed form:
+    ``strict`` raises ParameterError, otherwise the all-delayed ring is returned with
+    ``branch="approximate"`` (a starting guess, not a solution).
     """
     n, a, tau, eps = params.n_agents, params.a, params.tau, params.eps
     if a <= 0:
@@ -72,10 +74,12 @@ def ring_state(params: SwarmParams) -> CircularState:
         return w * w - (a / n) * (n - 1 + math.cos(w * tau))
 
     w_lo, w_hi = math.sqrt(a * (n - 2) / n), math.sqrt(a)
-    omega = brentq(g, w_lo * (1 - 1e-12), w_hi * (1 + 1e-12), xtol=1e-15, rtol=4e-16)
+    omega = brentq(g, w_lo * (1 - 1e-12), w_hi * (1 + 1e-12), xtol=1e-15, rtol=1e-15)
     rho2 = (1.0 + (a / (n * omega)) * math.sin(omega * tau)) / omega**2
     state = CircularState("ring", omega, math.sqrt(rho2), "delayed")
     if eps > 0.0:
+        if not strict:
+            return CircularState("ring", omega, state.radius, "approximate")
         raise ParameterError("eps", eps, "the ring closed form needs every pair on one branch: "
                              f"eps = 0 (delayed) or eps > {2 * undelayed.radius:.4g} (undelayed)")
     return state
@@ -96,7 +100,7 @@ def collapsed_states(params: SwarmParams) -> list[CircularState]:
     out = []
     for w0, w1, g0, g1 in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
         if g0 == 0.0 or g0 * g1 < 0.0:
-            w = w0 if g0 == 0.0 else brentq(g, w0, w1, xtol=1e-15, rtol=4e-16)
+            w = w0 if g0 == 0.0 else brentq(g, w0, w1, xtol=1e-15, rtol=1e-15)
             rho2 = (1.0 - a1 * math.sin(w * tau) / w) / (w * w)
             if rho2 > 0 and 2.0 * math.sqrt(rho2) * abs(math.sin(w * tau / 2)) > params.eps:
                 out.append(CircularState("collapsed", w, math.sqrt(rho2), "delayed"))

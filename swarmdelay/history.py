@@ -52,7 +52,12 @@ class DelayBuffer:
         for idx in range(-self.m, 1):
             self._pos[idx % self._len] = past_positions[idx + self.m]
             self._vel[idx % self._len] = past_velocities[idx + self.m]
-        # the state at t = 0 is the one given, whatever the history says
+        # the state at t = 0 is the one given, whatever the history says; the history's
+        # own end point (for a constant history: r(0) and velocity 0) is kept for
+        # interpolating on [-dt, 0], so a jump at t = 0 (a velocity that is not 0, a kick
+        # of init_noise) does not leak into the past
+        self._r0_past = np.array(past_positions[-1], dtype=float)
+        self._v0_past = np.array(past_velocities[-1], dtype=float)
         self._pos[0] = positions
         self._vel[0] = velocities
 
@@ -82,8 +87,9 @@ class DelayBuffer:
         s0, s1 = self._slot(index), self._slot(index + 1)
         h00, h10, h01, h11 = _H_HALF
         dt = self.dt
+        p1, v1 = (self._r0_past, self._v0_past) if index == -1 else (self._pos[s1], self._vel[s1])
         return (h00 * self._pos[s0] + (h10 * dt) * self._vel[s0]
-                + h01 * self._pos[s1] + (h11 * dt) * self._vel[s1])
+                + h01 * p1 + (h11 * dt) * v1)
 
     def delayed(self, n: int, c: float) -> np.ndarray:
         """Positions at time ``(n + c) dt - tau`` for a stage offset c in {0, 1/2, 1}.
@@ -93,6 +99,8 @@ class DelayBuffer:
         if c == 0.0:
             return self.position(n - self.m)
         if c == 1.0:
+            if n + 1 - self.m == 0:  # end of a step that lies before tau: the past's r(0)
+                return self._r0_past
             return self.position(n + 1 - self.m)
         if c == 0.5:
             return self.position_half(n - self.m)

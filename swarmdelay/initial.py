@@ -4,7 +4,8 @@
                origin, velocities uniform in a disc of radius ``init_speed`` (seeded);
                constant history.
 ``ring``       splay ring on the closed-form orbit (or radius ``init_radius``), rotating
-               counter-clockwise, with its exact past as history.
+               counter-clockwise, with its exact past as history (for 0 < eps < 2 rho,
+               where no closed form exists, the all-delayed ring as an approximation).
 ``collapsed``  every agent at one point of the collapsed rotating orbit, exact past.
 ``file``       ``positions`` and ``velocities`` (N, 2) from an ``.npz``; if it holds
                ``history_positions`` / ``history_velocities`` of shape (m+1, N, 2) for
@@ -49,7 +50,22 @@ def _on_orbit(params: SwarmParams, state: CircularState, phases: np.ndarray) -> 
 
 
 def initial_state(params: SwarmParams) -> InitialState:
-    """The initial state ``params.initial`` describes."""
+    """The initial state ``params.initial`` describes, plus ``init_noise`` if any.
+
+    The kick of ``init_noise`` changes the state at t = 0 only (not the past), drawn from
+    ``default_rng(seed)`` after whatever the initial condition itself drew.
+    """
+    init = _base_state(params)
+    if params.init_noise > 0.0:
+        rng = np.random.default_rng([params.seed, 1])
+        n = params.n_agents
+        init = InitialState(init.positions + params.init_noise * rng.standard_normal((n, 2)),
+                            init.velocities + params.init_noise * rng.standard_normal((n, 2)),
+                            init.past_positions, init.past_velocities, init.orbit)
+    return init
+
+
+def _base_state(params: SwarmParams) -> InitialState:
     n = params.n_agents
     if params.initial == "disc":
         rng = np.random.default_rng(params.seed)
@@ -57,7 +73,7 @@ def initial_state(params: SwarmParams) -> InitialState:
         vel = _uniform_disc(rng, n, params.init_speed)
         return InitialState(pos, vel)
     if params.initial == "ring":
-        state = ring_state(params)
+        state = ring_state(params, strict=False)
         if params.init_radius is not None:
             state = CircularState("ring", 1.0 / params.init_radius, params.init_radius, "given")
         return _on_orbit(params, state, 2.0 * math.pi * np.arange(n) / n)

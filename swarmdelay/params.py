@@ -26,6 +26,8 @@ swarms having range dependent communication delay"):
                         means the closed-form radius)
 ``init_speed``          largest initial speed in the ``disc`` condition
 ``init_file``           ``.npz`` with ``positions`` and ``velocities`` (``file``)
+``init_noise``          std of a seeded Gaussian kick added to every initial position
+                        and velocity component (any ``initial``; 0 = none)
 ======================  ==========================================================
 
 Initial history: the swarm is taken to have sat still at its initial positions for all
@@ -124,6 +126,7 @@ class SwarmParams:
     init_radius: float | None = None
     init_speed: float = 1.0
     init_file: str | None = None
+    init_noise: float = 0.0
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -147,6 +150,7 @@ class SwarmParams:
         if self.init_radius is not None:
             set_("init_radius", _finite("init_radius", self.init_radius, low=0.0, low_open=True))
         set_("init_speed", _finite("init_speed", self.init_speed, low=0.0))
+        set_("init_noise", _finite("init_noise", self.init_noise, low=0.0))
         if self.initial == "file" and not self.init_file:
             raise ParameterError("init_file", self.init_file,
                                  "a path to an .npz file is required when initial='file'")

@@ -31,10 +31,17 @@ def angular_momenta(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray
     return dp[..., 0] * dv[..., 1] - dp[..., 1] * dv[..., 0]
 
 
+#: |mean angular momentum| below this counts as no rotation about the CoM (sense 0),
+#: e.g. every agent of a collapsed group sitting on the centre of mass.
+MIN_ANGULAR_MOMENTUM = 1e-6
+
+
 def rotation_senses(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-    """+1 (counter-clockwise) or -1 (clockwise) per agent, from the sign of its angular
-    momentum about the centre of mass averaged over the samples (0 if exactly 0)."""
-    return np.sign(angular_momenta(positions, velocities).mean(axis=0)).astype(int)
+    """+1 (counter-clockwise), -1 (clockwise) or 0 per agent: the sign of its angular
+    momentum about the centre of mass averaged over the samples, 0 when that is below
+    ``MIN_ANGULAR_MOMENTUM`` in magnitude."""
+    lm = angular_momenta(positions, velocities).mean(axis=0)
+    return np.where(np.abs(lm) < MIN_ANGULAR_MOMENTUM, 0, np.sign(lm)).astype(int)
 
 
 def radii(positions: np.ndarray) -> np.ndarray:

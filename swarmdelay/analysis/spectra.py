@@ -48,7 +48,7 @@ def _refine(freqs: np.ndarray, power: np.ndarray, i: int) -> float:
         la, lb, lc = np.log(power[i - 1:i + 2])
         denom = la - 2 * lb + lc
         if denom < 0:
-            shift = 0.5 * (la - lc) / denom
+            shift = min(0.5, max(-0.5, 0.5 * (la - lc) / denom))
             return float(freqs[i] + shift * (freqs[1] - freqs[0]))
     return float(freqs[i])
 

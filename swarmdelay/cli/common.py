@@ -37,6 +37,7 @@ PARAM_HELP = {
     "init_radius": "disc radius / ring radius of the initial condition",
     "init_speed": "largest initial speed of the disc condition",
     "init_file": ".npz with positions, velocities (initial=file)",
+    "init_noise": "std of a seeded Gaussian kick added to the initial state",
 }
 
 

@@ -69,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis import summarize
     from ..simulator import Simulator
     from ..trajectory import save_trajectory
+    sim = Simulator(params)  # builds the initial condition: bad init files fail here
     common.log(f"simulate: N={params.n_agents} eps={params.eps} t_end={params.t_end} "
                f"dt={params.dt} ({params.n_steps} steps, {params.integrator})", args.quiet)
-    sim = Simulator(params)
     progress = common.Progress("simulate", enabled=not args.quiet, unit_dt=params.dt)
     result = sim.run(save_every=save_every, progress=progress)
     if opts["out"]:
