@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["coupling_sums", "delivery_weights", "delivered_positions",
-           "attraction_from_delivered", "k_code"]
+           "agent_sums_from_branches", "agent_sums_from_positions", "k_code"]
 
 
 def k_code(k: float | None) -> float:
@@ -162,28 +162,63 @@ def delivered_positions(r_recv, recv_idx, r_now, r_delayed, eps, k):
 
 
 @njit(cache=True)
-def _attraction_from_delivered(r_recv, recv_idx, x, attr):
-    n = x.shape[1]
+def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repulsion, attr, rep):
+    # the receiving agent's side: the same per-pair arithmetic, in the same order, as
+    # _coupling_sums, from what the network delivered (branches h or positions x)
+    n = r_now.shape[0]
     for g in range(r_recv.shape[0]):
         i = recv_idx[g]
         xi = r_recv[g, 0]
         yi = r_recv[g, 1]
         ax = 0.0
         ay = 0.0
+        px = 0.0
+        py = 0.0
         for j in range(n):
             if j == i:
                 continue
-            ax += xi - x[g, j, 0]
-            ay += yi - x[g, j, 1]
+            xn = r_now[j, 0]
+            yn = r_now[j, 1]
+            if use_x:
+                ax += xi - x[g, j, 0]
+                ay += yi - x[g, j, 1]
+            else:
+                hh = h[g, j]
+                ax += xi - (hh * r_delayed[j, 0] + (1.0 - hh) * xn)
+                ay += yi - (hh * r_delayed[j, 1] + (1.0 - hh) * yn)
+            if with_repulsion:
+                dx = xi - xn
+                dy = yi - yn
+                d = math.sqrt(dx * dx + dy * dy)
+                if d > 0.0:
+                    w = math.exp(-d / l_r) / d
+                    px += w * dx
+                    py += w * dy
         attr[g, 0] = ax
         attr[g, 1] = ay
+        rep[g, 0] = px
+        rep[g, 1] = py
 
 
-def attraction_from_delivered(r_recv, recv_idx, x) -> np.ndarray:
-    """A_i from delivered positions ``x`` (G, N, 2): the receiving agent's side.
+def agent_sums_from_branches(r_recv, recv_idx, h, r_delayed, r_now, l_r=1.0, with_repulsion=False):
+    """(attr, rep) from branches h (G, N) and the two sender tables r(t - tau), r(t) (N, 2).
 
-    Bit-for-bit equal to ``coupling_sums(...)[0]`` for the same inputs.
+    Bit-for-bit equal to ``coupling_sums(...)[:2]`` when h is what the network computed.
     """
-    attr = np.empty((r_recv.shape[0], 2))
-    _attraction_from_delivered(r_recv, recv_idx, x, attr)
-    return attr
+    g = r_recv.shape[0]
+    attr, rep = np.empty((g, 2)), np.zeros((g, 2))
+    _agent_sums(r_recv, recv_idx, h, r_delayed, np.empty((1, 1, 2)), r_now, False, float(l_r),
+                bool(with_repulsion), attr, rep)
+    return attr, rep
+
+
+def agent_sums_from_positions(r_recv, recv_idx, x, r_now, l_r=1.0, with_repulsion=False):
+    """(attr, rep) from delivered positions x (G, N, 2) and current positions r(t) (N, 2).
+
+    Bit-for-bit equal to ``coupling_sums(...)[:2]`` for the x the network delivered.
+    """
+    g = r_recv.shape[0]
+    attr, rep = np.empty((g, 2)), np.zeros((g, 2))
+    _agent_sums(r_recv, recv_idx, np.empty((1, 1)), np.empty((1, 2)), x, r_now, True, float(l_r),
+                bool(with_repulsion), attr, rep)
+    return attr, rep

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from swarmdelay import SwarmParams
-from swarmdelay.kernels import (attraction_from_delivered, coupling_sums, delivered_positions,
-                                delivery_weights)
+from swarmdelay.kernels import (agent_sums_from_branches, agent_sums_from_positions,
+                                coupling_sums, delivered_positions, delivery_weights)
 from swarmdelay.model import swarm_rhs
 
 
@@ -81,16 +81,24 @@ def test_rows_are_independent_of_the_batch_bit_for_bit():
 
 
 @pytest.mark.parametrize("k", [None, 8.0])
-def test_delivered_positions_path_equals_fused_kernel(k):
-    """Network delivers x_ij, agent sums r_i - x_ij: identical bits to the fused kernel."""
+@pytest.mark.parametrize("with_repulsion", [False, True])
+def test_agent_side_sums_equal_fused_kernel_bit_for_bit(k, with_repulsion):
+    """Network computes branches or positions, agent sums them: the simulator's exact bits."""
     rng = np.random.default_rng(4)
     n = 30
     r, r_del = rng.normal(size=(2, n, 2))
     idx = np.arange(n)
-    attr, _, hsum = coupling_sums(r, idx, r, r_del, 0.4, k)
-    x, h = delivered_positions(r, idx, r, r_del, 0.4, k)
-    assert np.array_equal(attractions := attraction_from_delivered(r, idx, x), attr), attractions
+    attr, rep, hsum = coupling_sums(r, idx, r, r_del, 0.4, k, 0.3, with_repulsion)
+    h = delivery_weights(r, idx, r, r_del, 0.4, k)
+    x, h2 = delivered_positions(r, idx, r, r_del, 0.4, k)
+    assert np.array_equal(h, h2)
+    for got in (agent_sums_from_branches(r, idx, h, r_del, r, 0.3, with_repulsion),
+                agent_sums_from_positions(r, idx, x, r, 0.3, with_repulsion)):
+        assert np.array_equal(got[0], attr) and np.array_equal(got[1], rep)
     np.testing.assert_allclose(h.sum(axis=1), hsum, rtol=1e-13)
     if k is None:  # sharp: each delivered position is exactly one of the two versions
         x_sel = np.where(h[..., None] > 0, r_del[None], r[None])
         assert np.array_equal(x, x_sel)
+        # and 0/1 branches survive packing to bits
+        bits = np.unpackbits(np.packbits(h > 0), count=h.size).reshape(h.shape).astype(float)
+        assert np.array_equal(bits, h)

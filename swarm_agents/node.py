@@ -1,0 +1,116 @@
+"""One agent node: a group of agents that sees the others only through the network.
+
+The node publishes its agents' stage state on ``/swarm/net/up`` and integrates with what
+the network delivers on ``/swarm/net/down/g<group>``: the same
+:class:`~swarmdelay.stepper.GroupStepper` and agent-side kernels as the in-process
+simulator, so the numbers agree to the last bit. It knows nothing of the other agents'
+states except these deliveries.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import UInt8MultiArray
+
+from swarm_ros import protocol as wire
+from swarm_ros.rosparams import RunSettings
+from swarmdelay.kernels import agent_sums_from_branches, agent_sums_from_positions
+from swarmdelay.params import SwarmParams
+from swarmdelay.stepper import GroupStepper
+
+UP_TOPIC = "/swarm/net/up"
+
+
+def down_topic(group: int) -> str:
+    return f"/swarm/net/down/g{group}"
+
+
+class AgentGroupNode(Node):
+    """Agents ``indices`` of the swarm, as group ``group``.
+
+    Parameters
+    ----------
+    params, settings : the run's model parameters and settings (validated)
+    group : group id (0..n_groups-1)
+    indices : (G,) agent indices of this group
+    positions, velocities : (G, 2) their state at t = 0
+    qos : QoS profile of the lockstep topics
+    node_options : passed to ``rclpy.node.Node`` (context, lean options)
+    """
+
+    def __init__(self, params: SwarmParams, settings: RunSettings, group: int,
+                 indices: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
+                 qos, **node_options):
+        super().__init__(f"swarm_agents_g{group}", **node_options)
+        self.params = params
+        self.settings = settings
+        self.group = group
+        self.stepper = GroupStepper(params, indices, positions, velocities)
+        self.n = params.n_agents
+        self.with_repulsion = params.c_r != 0.0
+        self.step = 0
+        self.stage = 0
+        self.started = False
+        self.finished = False
+        self.exit_code = 0
+        self.rejected = 0
+        self._rs = None
+        self.pub = self.create_publisher(UInt8MultiArray, UP_TOPIC, qos)
+        self.sub = self.create_subscription(UInt8MultiArray, down_topic(group), self._on_down,
+                                            qos, raw=True)
+
+    # -- start: the first UP is also the node's hello -------------------------------------
+    def matched(self) -> bool:
+        return self.pub.get_subscription_count() >= 1 and self.sub.get_publisher_count() >= 1
+
+    def try_start(self) -> bool:
+        """Publish the state at step 0 once both directions are matched."""
+        if not self.started and self.matched():
+            self.started = True
+            self._publish_stage(0)
+        return self.started
+
+    def _publish_stage(self, s: int) -> None:
+        rs, vs = self.stepper.stage_state(s)
+        self._rs = rs
+        self.pub.publish(wire.wrap_cdr(wire.encode_up(
+            self.settings.run_id, self.step, s, self.group, rs, vs)))
+
+    # -- one delivery -------------------------------------------------------------------
+    def _on_down(self, raw: bytes) -> None:
+        try:
+            data = wire.unwrap_cdr(raw)
+            h = wire.decode_header(data, self.settings.run_id)
+            if h.kind == wire.STOP:
+                self.finished = True
+                self.exit_code = h.stage
+                return
+            if h.group != self.group or h.step != self.step or h.stage != self.stage:
+                raise wire.ProtocolError(
+                    f"delivery for group {h.group} step {h.step} stage {h.stage}, "
+                    f"expected group {self.group} step {self.step} stage {self.stage}")
+            if h.count != len(self.stepper.indices):
+                raise wire.ProtocolError(f"delivery for {h.count} agents, group has "
+                                         f"{len(self.stepper.indices)}")
+            delivered = wire.decode_down(data, h, self.n)
+        except wire.ProtocolError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
+            return
+        idx = self.stepper.indices
+        if delivered[0] == "branches":
+            _, r_del, r_now, hb = delivered
+            attr, rep = agent_sums_from_branches(self._rs, idx, hb, r_del, r_now,
+                                                 self.params.l_r, self.with_repulsion)
+        else:
+            _, x, r_now = delivered
+            attr, rep = agent_sums_from_positions(self._rs, idx, x, r_now,
+                                                  self.params.l_r, self.with_repulsion)
+        self.stepper.absorb(self.stage, attr, rep)
+        if self.stage + 1 < self.stepper.stages:
+            self.stage += 1
+        else:
+            self.stepper.finish()
+            self.step += 1
+            self.stage = 0
+        self._publish_stage(self.stage)

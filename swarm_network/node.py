@@ -1,0 +1,266 @@
+"""The emulated network: the only place that knows every agent's history.
+
+For every stage of every step it collects the stage states of all agent groups, decides
+for each receiver i and sender j whether j's position arrives delayed,
+``h_ij = H(|r_i(t) - r_j(t - tau)| - eps)``, and delivers to each group what its agents
+may see (see :mod:`swarm_ros.protocol`). It owns simulated time: a lockstep barrier over
+(step, stage), so the run is deterministic whatever the scheduling; ``/clock`` is
+published for ROS tools, and the step-end state goes to the monitor, which may lag by
+at most ``monitor_window`` steps (flow control by its ACKs).
+
+Start: the network waits until every group has sent its step-0 state (its hello), every
+delivery topic is matched, and the monitor is matched. A step that does not complete
+within ``step_timeout`` seconds ends the run with an error naming the missing agents
+(or, with ``lost_agent_policy="drop"``, continues without them).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import UInt8MultiArray
+
+from swarm_agents.node import UP_TOPIC, down_topic
+from swarm_ros import protocol as wire
+from swarm_ros.layout import Layout
+from swarm_ros.rosparams import RunSettings
+from swarmdelay.initial import InitialState
+from swarmdelay.integrators import TABLEAUX
+from swarmdelay.kernels import delivered_positions, delivery_weights
+from swarmdelay.params import SwarmParams
+from swarmdelay.stepper import NetworkSide
+
+STATE_TOPIC = "/swarm/net/state"
+ACK_TOPIC = "/swarm/net/ack"
+CLOCK_TOPIC = "/clock"
+
+EXIT_LOST_AGENTS = 3
+
+
+class NetworkNode(Node):
+    """The network node of one run.
+
+    Parameters
+    ----------
+    params, settings, layout : the run's validated configuration
+    initial : the initial state (the network needs the whole swarm's history)
+    qos_lockstep, qos_monitor, qos_clock : QoS profiles
+    progress : optional ``progress(step_done, n_steps)``
+    """
+
+    def __init__(self, params: SwarmParams, settings: RunSettings, layout: Layout,
+                 initial: InitialState, qos_lockstep, qos_monitor, qos_clock,
+                 progress=None, **node_options):
+        super().__init__("swarm_network", **node_options)
+        self.params = params
+        self.settings = settings
+        self.layout = layout
+        self.tableau = TABLEAUX[params.integrator]
+        self.net = NetworkSide(params, initial.positions, initial.velocities,
+                               initial.past_positions, initial.past_velocities)
+        n = params.n_agents
+        self.n = n
+        self.n_steps = params.n_steps
+        self.all_idx = np.arange(n, dtype=np.int64)
+        self.group_of = np.repeat(np.arange(layout.n_groups), layout.group_sizes())
+        self.sizes = layout.group_sizes()
+        self.active = set(range(layout.n_groups))   # groups still in the run
+        self.lost: dict[int, int] = {}              # group -> step at which it was dropped
+        self.r = np.array(initial.positions, dtype=float)
+        self.v = np.array(initial.velocities, dtype=float)
+        self._got: set[int] = set()
+        self.step = 0
+        self.stage = 0
+        self.started = False
+        self.finished = False
+        self.exit_code = 0
+        self.error = ""
+        self.monitor_acked = -1
+        self.rejected: dict[str, int] = {}
+        self.last_delayed_fraction = float("nan")
+        self._wait_since = time.monotonic()
+        self._progress = progress
+        self.up_sub = self.create_subscription(UInt8MultiArray, UP_TOPIC, self._on_up,
+                                               qos_lockstep, raw=True)
+        self.down_pubs = [self.create_publisher(UInt8MultiArray, down_topic(g), qos_lockstep)
+                          for g in range(layout.n_groups)]
+        self.state_pub = self.create_publisher(UInt8MultiArray, STATE_TOPIC, qos_monitor)
+        self.ack_sub = self.create_subscription(UInt8MultiArray, ACK_TOPIC, self._on_ack,
+                                                qos_lockstep, raw=True)
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, qos_clock)
+        self._clock = Clock()
+
+    # ---- bookkeeping ------------------------------------------------------------------
+    def _reject(self, reason: str, detail: str) -> None:
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self.get_logger().warning(f"rejected message ({reason}): {detail}",
+                                  throttle_duration_sec=5.0)
+
+    def missing_groups(self) -> list[int]:
+        return sorted(self.active - self._got)
+
+    def ready_to_start(self) -> bool:
+        """Every group's hello is in, every delivery and the monitor link matched."""
+        return (not self.missing_groups() and self.state_pub.get_subscription_count() >= 1
+                and self.ack_sub.get_publisher_count() >= 1
+                and all(self.down_pubs[g].get_subscription_count() >= 1 for g in self.active))
+
+    def unmatched(self) -> str:
+        parts = []
+        if self.missing_groups():
+            parts.append("no hello from " + self.layout.agents_of_groups(self.missing_groups())
+                         + f" (groups {self.missing_groups()})")
+        nd = [g for g in self.active if self.down_pubs[g].get_subscription_count() < 1]
+        if nd:
+            parts.append(f"delivery topics of groups {nd} unmatched")
+        if self.state_pub.get_subscription_count() < 1 or self.ack_sub.get_publisher_count() < 1:
+            parts.append("monitor not matched")
+        return "; ".join(parts) or "nothing"
+
+    # ---- messages ---------------------------------------------------------------------
+    def _on_ack(self, raw: bytes) -> None:
+        try:
+            h = wire.decode_header(wire.unwrap_cdr(raw), self.settings.run_id)
+        except wire.ProtocolError as exc:
+            self._reject("bad ack", str(exc))
+            return
+        if h.kind == wire.ACK and h.step > self.monitor_acked:
+            self.monitor_acked = h.step
+            self.try_advance()
+
+    def _on_up(self, raw: bytes) -> None:
+        try:
+            data = wire.unwrap_cdr(raw)
+            h = wire.decode_header(data, self.settings.run_id)
+            if h.kind != wire.UP:
+                raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} on {UP_TOPIC}")
+            if not 0 <= h.group < self.layout.n_groups:
+                self._reject("unknown sender", f"group {h.group} is not part of this run")
+                return
+            if h.group not in self.active:
+                self._reject("dropped sender", f"group {h.group} was dropped at step {self.lost.get(h.group)}")
+                return
+            if (h.step, h.stage) != (self.step, self.stage):
+                when = "past" if (h.step, h.stage) < (self.step, self.stage) else "future"
+                self._reject(f"{when} step", f"group {h.group} sent step {h.step} stage {h.stage} "
+                             f"during step {self.step} stage {self.stage}")
+                return
+            if h.count != self.sizes[h.group]:
+                raise wire.ProtocolError(f"group {h.group} sent {h.count} agents, it has {self.sizes[h.group]}")
+            if h.group in self._got:
+                self._reject("duplicate", f"group {h.group} step {h.step} stage {h.stage}")
+                return
+            r, v = wire.decode_up(data, h)
+        except wire.ProtocolError as exc:
+            self._reject("malformed", str(exc))
+            return
+        idx = self.layout.group_indices(h.group)
+        self.r[idx] = r
+        self.v[idx] = v
+        self._got.add(h.group)
+        self.try_advance()
+
+    # ---- the barrier ------------------------------------------------------------------
+    def try_advance(self) -> None:
+        """Process the current (step, stage) once complete; deliver; move on."""
+        if self.finished or self.missing_groups():
+            return
+        if not self.started:
+            if not self.ready_to_start():
+                return
+            self.started = True
+            self.get_logger().info(f"all {self.layout.n_groups} agent node(s) and the monitor "
+                                   f"are up: starting {self.n_steps} steps")
+        if self.stage == 0 and self.step - self.monitor_acked > self.settings.monitor_window:
+            return  # the monitor is too far behind: wait for its ACK
+        step, s = self.step, self.stage
+        r_stage = self.r
+        if s == 0 and step > 0:
+            self.net.push(self.r, self.v)
+        if s == 0 and step == self.n_steps:
+            self._publish_state(step, self.last_delayed_fraction)
+            self.finish(0, "")
+            return
+        c = self.tableau.c[s]
+        r_del = np.ascontiguousarray(self.net.delayed_positions(step, c, r_stage))
+        p = self.params
+        if self.settings.delivery == "positions":
+            x, h = delivered_positions(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
+        else:
+            h = delivery_weights(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
+        if s == 0:
+            frac = float(h.sum(axis=1).sum()) / (self.n * (self.n - 1))
+            self.last_delayed_fraction = frac
+            self._publish_state(step, frac)
+        rid = self.settings.run_id
+        for g in sorted(self.active):
+            rows = self.layout.group_indices(g)
+            lo, hi = rows[0], rows[-1] + 1
+            if self.settings.delivery == "positions":
+                payload = wire.encode_down_positions(rid, step, s, g, x[lo:hi], r_stage)
+            else:
+                payload = wire.encode_down(rid, step, s, g, r_del, r_stage, h[lo:hi], p.sharp)
+            self.down_pubs[g].publish(wire.wrap_cdr(payload))
+        self._got = set()
+        self._wait_since = time.monotonic()
+        if s + 1 < self.tableau.stages:
+            self.stage = s + 1
+        else:
+            self.stage = 0
+            self.step = step + 1
+            if self._progress is not None:
+                self._progress(self.step, self.n_steps)
+
+    def _publish_state(self, step: int, frac: float) -> None:
+        self.state_pub.publish(wire.wrap_cdr(wire.encode_state(
+            self.settings.run_id, step, self.r, self.v, frac)))
+        ns = int(round(step * self.params.dt * 1e9))
+        self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        self.clock_pub.publish(self._clock)
+
+    def finish(self, code: int, error: str) -> None:
+        """End the run: STOP to every agent group and the monitor (``stage`` = exit code)."""
+        if self.finished:
+            return
+        self.finished = True
+        self.exit_code = code
+        self.error = error
+        stop = wire.wrap_cdr(wire.encode_control(self.settings.run_id, wire.STOP, self.step, code))
+        for g in range(self.layout.n_groups):
+            self.down_pubs[g].publish(stop)
+        self.state_pub.publish(stop)
+
+    # ---- watchdog ---------------------------------------------------------------------
+    def check_timeouts(self) -> None:
+        """Called periodically: end (or shrink) the run when agents went missing."""
+        if self.finished:
+            return
+        waited = time.monotonic() - self._wait_since
+        if not self.started:
+            if waited > self.settings.startup_timeout:
+                self.finish(EXIT_LOST_AGENTS, f"startup timed out after {waited:.0f} s: {self.unmatched()}")
+            return
+        if waited <= self.settings.step_timeout:
+            return
+        missing = self.missing_groups()
+        if not missing:
+            if self.step - self.monitor_acked > self.settings.monitor_window:
+                self.finish(EXIT_LOST_AGENTS, f"monitor stopped acknowledging: last ACK step "
+                            f"{self.monitor_acked}, network at step {self.step}")
+            return
+        last_done = self.step - 1
+        what = (f"step {self.step} stage {self.stage} timed out after {waited:.1f} s waiting for "
+                f"{self.layout.agents_of_groups(missing)} (groups {missing}); "
+                f"last completed step {last_done}")
+        if self.settings.lost_agent_policy == "drop" and len(missing) < len(self.active):
+            for g in missing:
+                self.active.discard(g)
+                self.lost[g] = self.step
+            self.get_logger().error(what + "; dropping them and going on")
+            self._wait_since = time.monotonic()
+            self.try_advance()
+            return
+        self.finish(EXIT_LOST_AGENTS, what)

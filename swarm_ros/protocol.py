@@ -1,0 +1,197 @@
+"""Wire format of the emulation's internal topics (pure: bytes and numpy, no rclpy).
+
+Every internal message is a ``std_msgs/msg/UInt8MultiArray`` whose ``data`` is a 32-byte
+header followed by a payload of little-endian float64 arrays (and packed bits)::
+
+    magic "SWD1" | run_id u32 | step i64 | stage i32 | group i32 | kind i32 | count i32
+
+``run_id`` is drawn by the launcher for each run; a message with another run id (a stray
+publisher in the same ROS domain) is rejected, as is one whose length does not match
+its kind and count, or whose numbers are not finite.
+
+=================  ======================  ==============================================
+kind               direction               payload
+=================  ======================  ==============================================
+``UP``             agent group -> network  (count, 4) x, y, vx, vy of the group's agents
+                                           at (step, stage); stage 0 is the grid state
+``DOWN_BITS``      network -> group        r(t - tau) (N, 2), r(t) (N, 2), then the
+                                           branches h_ij (count, N) packed 8 per byte
+                                           (sharp H: 1 = delivered delayed)
+``DOWN_WEIGHTS``   network -> group        r(t - tau), r(t), then h_ij (count, N) float64
+                                           (smooth H)
+``DOWN_POSITIONS`` network -> group        x_ij (count, N, 2), then r(t) (N, 2): the
+                                           delivered positions themselves
+``STATE``          network -> monitor      (N, 4) grid state at ``step``, then the
+                                           fraction of pairs delivered delayed
+``ACK``            monitor -> network      none: the monitor has the states up to step
+``STOP``           network -> all          none: the run is over (``stage`` = exit code)
+=================  ======================  ==============================================
+
+DOWN_BITS/DOWN_WEIGHTS carry, for each receiver i and sender j, which version of j's
+position the network delivers: x_ij = h_ij r_j(t - tau) + (1 - h_ij) r_j(t). It is an
+exact encoding of the delivered positions, 13 times smaller than DOWN_POSITIONS for
+N = 150; the receiving agent evaluates x_ij and nothing else.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+MAGIC = b"SWD1"
+HEADER = struct.Struct("<4sIqiiii")
+HEADER_SIZE = HEADER.size  # 32
+
+UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP = 1, 2, 3, 4, 5, 6, 7
+KIND_NAMES = {UP: "UP", DOWN_BITS: "DOWN_BITS", DOWN_WEIGHTS: "DOWN_WEIGHTS",
+              DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP"}
+
+
+class ProtocolError(ValueError):
+    """A message that is not a valid message of this run (reason in the text)."""
+
+
+@dataclass(frozen=True)
+class Header:
+    run_id: int
+    step: int
+    stage: int
+    group: int
+    kind: int
+    count: int
+
+
+def _header(run_id, step, stage, group, kind, count) -> bytes:
+    return HEADER.pack(MAGIC, run_id, step, stage, group, kind, count)
+
+
+def _f64(*arrays: np.ndarray) -> bytes:
+    return b"".join(np.ascontiguousarray(a, dtype="<f8").tobytes() for a in arrays)
+
+
+def encode_up(run_id: int, step: int, stage: int, group: int, r: np.ndarray, v: np.ndarray) -> bytes:
+    state = np.concatenate([r, v], axis=1)  # (G, 4)
+    return _header(run_id, step, stage, group, UP, len(r)) + _f64(state)
+
+
+def encode_down(run_id: int, step: int, stage: int, group: int, r_delayed: np.ndarray,
+                r_now: np.ndarray, h: np.ndarray, sharp: bool) -> bytes:
+    g = h.shape[0]
+    if sharp:
+        bits = np.packbits(h > 0.0).tobytes()
+        return _header(run_id, step, stage, group, DOWN_BITS, g) + _f64(r_delayed, r_now) + bits
+    return _header(run_id, step, stage, group, DOWN_WEIGHTS, g) + _f64(r_delayed, r_now, h)
+
+
+def encode_down_positions(run_id: int, step: int, stage: int, group: int, x: np.ndarray,
+                          r_now: np.ndarray) -> bytes:
+    return _header(run_id, step, stage, group, DOWN_POSITIONS, x.shape[0]) + _f64(x, r_now)
+
+
+def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_fraction: float) -> bytes:
+    return (_header(run_id, step, 0, -1, STATE, len(r))
+            + _f64(np.concatenate([r, v], axis=1), np.array([delayed_fraction])))
+
+
+def encode_control(run_id: int, kind: int, step: int, stage: int = 0, group: int = -1) -> bytes:
+    return _header(run_id, step, stage, group, kind, 0)
+
+
+def decode_header(data, run_id: int | None = None) -> Header:
+    """Parse and check the header of ``data`` (bytes-like)."""
+    buf = memoryview(data)
+    if len(buf) < HEADER_SIZE:
+        raise ProtocolError(f"message of {len(buf)} bytes is shorter than the {HEADER_SIZE}-byte header")
+    magic, rid, step, stage, group, kind, count = HEADER.unpack_from(buf)
+    if magic != MAGIC:
+        raise ProtocolError(f"bad magic {magic!r}: not a swarmdelay message")
+    if run_id is not None and rid != run_id:
+        raise ProtocolError(f"run id {rid} is not this run's ({run_id})")
+    if kind not in KIND_NAMES:
+        raise ProtocolError(f"unknown message kind {kind}")
+    if count < 0:
+        raise ProtocolError(f"negative count {count}")
+    return Header(rid, step, stage, group, kind, count)
+
+
+def _payload(data, h: Header, expected: int) -> np.ndarray:
+    buf = memoryview(data)[HEADER_SIZE:]
+    if len(buf) != expected:
+        raise ProtocolError(f"{KIND_NAMES[h.kind]} from group {h.group} with count {h.count}: "
+                            f"payload of {len(buf)} bytes, expected {expected}")
+    return np.frombuffer(buf, dtype=np.uint8)
+
+
+def _finite(a: np.ndarray, what: str) -> np.ndarray:
+    if not np.isfinite(a).all():
+        raise ProtocolError(f"{what} holds NaN or inf")
+    return a
+
+
+def decode_up(data, h: Header) -> tuple[np.ndarray, np.ndarray]:
+    """(r, v), each (count, 2), of an UP message."""
+    raw = _payload(data, h, 32 * h.count)
+    state = _finite(raw.view("<f8").reshape(h.count, 4), f"UP from group {h.group}")
+    return state[:, :2], state[:, 2:]
+
+
+def decode_down(data, h: Header, n: int):
+    """Delivery for ``h.count`` receivers from ``n`` senders.
+
+    Returns ``("branches", r_delayed, r_now, h (count, N))`` or ``("positions", x, r_now)``.
+    """
+    g = h.count
+    if h.kind == DOWN_POSITIONS:
+        raw = _payload(data, h, 16 * g * n + 16 * n).view("<f8")
+        x = raw[:2 * g * n].reshape(g, n, 2)
+        r_now = raw[2 * g * n:].reshape(n, 2)
+        return ("positions", _finite(x, "delivered positions"), _finite(r_now, "positions"))
+    tables = 32 * n
+    if h.kind == DOWN_BITS:
+        raw = _payload(data, h, tables + (g * n + 7) // 8)
+        hb = np.unpackbits(raw[tables:], count=g * n).reshape(g, n).astype(np.float64)
+    elif h.kind == DOWN_WEIGHTS:
+        raw = _payload(data, h, tables + 8 * g * n)
+        hb = raw[tables:].view("<f8").reshape(g, n)
+    else:
+        raise ProtocolError(f"{KIND_NAMES[h.kind]} is not a delivery")
+    t = raw[:tables].view("<f8")
+    r_del = _finite(t[:2 * n].reshape(n, 2), "delayed positions")
+    r_now = _finite(t[2 * n:].reshape(n, 2), "positions")
+    return ("branches", r_del, r_now, _finite(hb, "branches"))
+
+
+def decode_state(data, h: Header):
+    """(r, v, delayed_fraction) of a STATE message."""
+    raw = _payload(data, h, 32 * h.count + 8).view("<f8")
+    state = _finite(raw[:4 * h.count].reshape(h.count, 4), "STATE")
+    return state[:, :2], state[:, 2:], float(raw[-1])
+
+
+# ---- the std_msgs/msg/UInt8MultiArray envelope ------------------------------------------
+# CDR (little endian): encapsulation 00 01 00 00, layout.dim length 0 (u32),
+# layout.data_offset 0 (u32), data length (u32), data bytes. Building it by hand lets nodes
+# publish pre-serialized bytes and read raw subscriptions without a message object.
+_CDR_PREFIX = b"\x00\x01\x00\x00" + b"\x00\x00\x00\x00" + b"\x00\x00\x00\x00"
+CDR_OVERHEAD = 16
+
+
+def wrap_cdr(payload: bytes) -> bytes:
+    """Serialized UInt8MultiArray (empty layout) carrying ``payload``."""
+    return _CDR_PREFIX + struct.pack("<I", len(payload)) + payload
+
+
+def unwrap_cdr(raw) -> memoryview:
+    """The ``data`` of a serialized UInt8MultiArray (raises ProtocolError if it is not one
+    with an empty layout, as every swarmdelay message is)."""
+    buf = memoryview(raw)
+    if len(buf) < CDR_OVERHEAD or bytes(buf[:4]) not in (b"\x00\x01\x00\x00", b"\x00\x01\x00\x01"):
+        raise ProtocolError("not a little-endian CDR UInt8MultiArray")
+    n_dim, = struct.unpack_from("<I", buf, 4)
+    if n_dim != 0:
+        raise ProtocolError(f"UInt8MultiArray with {n_dim} layout dims is not a swarmdelay message")
+    length, = struct.unpack_from("<I", buf, 12)
+    if CDR_OVERHEAD + length > len(buf):
+        raise ProtocolError(f"CDR data length {length} exceeds the message ({len(buf)} bytes)")
+    return buf[CDR_OVERHEAD:CDR_OVERHEAD + length]

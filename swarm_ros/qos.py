@@ -1,0 +1,24 @@
+"""Named QoS profiles of the emulation, in one place."""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: Lockstep protocol topics: at most a few messages are ever outstanding per writer
+#: (one per stage), so a small reliable queue never drops.
+LOCKSTEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+#: Network -> monitor states: the network lets the monitor lag by at most
+#: ``monitor_window`` steps (flow control by ACK), so this depth never drops a state.
+def monitor_stream(window: int) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(16, 2 * window + 16),
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+#: What the monitor publishes for tools (Foxglove, recorders): reliable, modest depth.
+PUBLISHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+#: /clock: reliable (so recorders get every tick), which best-effort depth-1
+#: subscribers (what nodes with use_sim_time create) accept too.
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                   reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

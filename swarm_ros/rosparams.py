@@ -1,0 +1,132 @@
+"""ROS 2 parameters <-> :class:`~swarmdelay.params.SwarmParams` and the run settings.
+
+Every node declares the model's parameters read-only with ranges, reads them (from a
+``--ros-args --params-file`` YAML or overrides) and builds the one validated
+:class:`SwarmParams`. ROS parameters cannot be null, so ``k <= 0`` means sharp H,
+``init_radius <= 0`` the default radius and an empty ``init_file`` none.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+
+from swarmdelay.errors import ParameterError
+from swarmdelay.params import SwarmParams
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Settings of one emulation run that are not model parameters.
+
+    run_id            tag in every protocol message; others are rejected
+    agents_per_node   G, agents per agent node (1 = one node per agent)
+    nodes_per_process agent nodes per agent process
+    delivery          "branches" (which version of each sender, packed) or "positions"
+    record_every      the monitor keeps/records the whole swarm every K steps
+    monitor_window    the network runs at most this many steps ahead of the monitor
+    step_timeout      seconds a step may take before the run ends with an error
+    startup_timeout   seconds to wait for every node to be up and matched
+    lost_agent_policy "abort" (default) or "drop": continue without a lost group
+    """
+
+    run_id: int = 0
+    agents_per_node: int = 150
+    nodes_per_process: int = 1
+    delivery: str = "branches"
+    record_every: int = 10
+    monitor_window: int = 200
+    step_timeout: float = 10.0
+    startup_timeout: float = 60.0
+    lost_agent_policy: str = "abort"
+
+    def __post_init__(self) -> None:
+        if self.delivery not in ("branches", "positions"):
+            raise ParameterError("delivery", self.delivery, "must be 'branches' or 'positions'")
+        if self.lost_agent_policy not in ("abort", "drop"):
+            raise ParameterError("lost_agent_policy", self.lost_agent_policy, "must be 'abort' or 'drop'")
+        for name in ("agents_per_node", "nodes_per_process", "record_every", "monitor_window"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ParameterError(name, v, "must be an integer >= 1")
+        for name in ("step_timeout", "startup_timeout"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(name, v, "must be a number of seconds > 0")
+
+
+def _ros_value(name: str, value: Any) -> Any:
+    if name == "k":
+        return 0.0 if value is None else float(value)
+    if name == "init_radius":
+        return 0.0 if value is None else float(value)
+    if name == "init_file":
+        return "" if value is None else str(value)
+    if name == "kappa":
+        return [float(x) for x in value] if isinstance(value, (list, tuple)) else [float(value)]
+    if isinstance(value, float):
+        return float(value)
+    return value
+
+
+def swarm_params_to_ros(params: SwarmParams) -> dict[str, Any]:
+    """The ROS parameter values of ``params`` (no None; kappa as a double array)."""
+    return {f.name: _ros_value(f.name, getattr(params, f.name)) for f in fields(SwarmParams)}
+
+
+def run_settings_to_ros(settings: RunSettings) -> dict[str, Any]:
+    return {f.name: getattr(settings, f.name) for f in fields(RunSettings)}
+
+
+def _descriptor(name: str, value: Any) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, read_only=True)
+    if isinstance(value, bool) or name in ("kappa",):
+        return d
+    if isinstance(value, int):
+        d.integer_range = [IntegerRange(from_value=0, to_value=2**31 - 1, step=0)]
+    elif isinstance(value, float):
+        # a params file may well say "a: 2": accept ints for float parameters, the
+        # validated SwarmParams/RunSettings do the real checking
+        d.dynamic_typing = True
+    return d
+
+
+def _coerce(default: Any, value: Any) -> Any:
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def declare_swarm_params(node) -> SwarmParams:
+    """Declare the model's parameters on ``node`` and build the validated object."""
+    values = {}
+    for f in fields(SwarmParams):
+        default = _ros_value(f.name, f.default)
+        values[f.name] = _coerce(default, node.declare_parameter(
+            f.name, default, _descriptor(f.name, default)).value)
+    values["k"] = None if values["k"] <= 0 else values["k"]
+    values["init_radius"] = None if values["init_radius"] <= 0 else values["init_radius"]
+    values["init_file"] = values["init_file"] or None
+    kappa = list(values["kappa"])
+    values["kappa"] = kappa[0] if len(kappa) == 1 else tuple(kappa)
+    return SwarmParams.from_mapping(values, source=f"ROS parameters of {node.get_name()}")
+
+
+def declare_run_settings(node) -> RunSettings:
+    values = {}
+    for f in fields(RunSettings):
+        values[f.name] = _coerce(f.default, node.declare_parameter(
+            f.name, f.default, _descriptor(f.name, f.default)).value)
+    return RunSettings(**values)
+
+
+def write_params_file(path: str | Path, params: SwarmParams, settings: RunSettings,
+                      extra: dict[str, Any] | None = None) -> Path:
+    """A ROS 2 params YAML (``/**: ros__parameters: ...``) for every node of a run."""
+    import yaml
+    values = {**swarm_params_to_ros(params), **run_settings_to_ros(settings), **(extra or {})}
+    path = Path(path)
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": values}}, sort_keys=False))
+    return path

@@ -1,0 +1,103 @@
+"""Process runtime of the emulation's nodes: context, lean nodes, spinning, shutdown.
+
+Each process owns one ``rclpy.context.Context`` (one DDS participant) whose nodes share
+one executor. Nodes are lean (no rosout, no parameter or type-description services):
+the emulation creates many, and each default node costs ~1.3 MB and extra discovery.
+The executor is the events executor driven by ``spin_once(timeout_sec=...)`` (its
+``spin()`` was seen to ignore signals).
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from typing import Callable
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_TIMEOUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(own arguments, ``--ros-args ...`` part including the marker)."""
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def init_context(ros_args: list[str]) -> Context:
+    ctx = Context()
+    rclpy.init(args=["swarmdelay", *ros_args], context=ctx)
+    return ctx
+
+
+def lean_node_options(context: Context) -> dict:
+    return dict(context=context, enable_rosout=False, start_parameter_services=False,
+                parameter_overrides=[Parameter("start_type_description_service", value=False)])
+
+
+def make_executor(context: Context):
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
+
+
+class Stop(Exception):
+    """Raised by a node's callback to end the process's spin loop with an exit code."""
+
+    def __init__(self, code: int, message: str = ""):
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+def spin(executor, done: Callable[[], bool], tick: Callable[[], None] | None = None,
+         tick_period: float = 0.5, timeout_sec: float = 0.05) -> None:
+    """Spin until ``done()``; call ``tick()`` about every ``tick_period`` wall seconds."""
+    last = time.monotonic()
+    while not done():
+        executor.spin_once(timeout_sec=timeout_sec)
+        if tick is not None and time.monotonic() - last >= tick_period:
+            last = time.monotonic()
+            tick()
+
+
+def install_sigterm_as_interrupt() -> None:
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so ``finally`` blocks run."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, handler)
+
+
+def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],
+                parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Shutdown idiom around a node process's main: parse, init, run, always clean up."""
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(own)
+    install_sigterm_as_interrupt()
+    ctx = None
+    code = EXIT_ERROR
+    try:
+        ctx = init_context(ros_args)
+        code = body(args, ctx)
+    except Stop as stop:
+        if stop.message:
+            print(f"{name}: {stop.message}", file=sys.stderr, flush=True)
+        code = stop.code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = EXIT_INTERRUPTED
+    except Exception as exc:  # a one-line reason for the launcher, then the traceback
+        from swarmdelay.errors import SwarmError
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        if not isinstance(exc, SwarmError):
+            import traceback
+            traceback.print_exc()
+        code = EXIT_USAGE if isinstance(exc, (SwarmError, ValueError)) else EXIT_ERROR
+    finally:
+        if ctx is not None:
+            rclpy.try_shutdown(context=ctx)
+    return code
