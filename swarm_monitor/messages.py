@@ -80,22 +80,23 @@ def ns_to_time(ns: int | np.ndarray) -> float | np.ndarray:
     return np.asarray(ns, dtype=np.int64) * 1e-9 if isinstance(ns, np.ndarray) else ns * 1e-9
 
 
-def snap_times(ns: np.ndarray, dt: float, tol: float = 1e-6) -> np.ndarray:
-    """Stamps (ns) -> times on the step grid ``k * dt`` when within ``tol`` of it.
+def snap_times(ns: np.ndarray, dt: float, tol: float = 1e-6,
+               fallback: np.ndarray | None = None) -> np.ndarray:
+    """Stamps (ns) -> times on the grid ``k * dt`` when within ``tol`` of it.
 
     Parameters
     ----------
     ns : (M,) int64 stamps in nanoseconds
-    dt : step of the run (time units)
+    dt : grid step (time units): the run's dt, or dt times a recording interval
+    fallback : (M,) times for stamps off the grid (default ``ns * 1e-9``)
 
     Returns
     -------
-    (M,) float times; a stamp farther than ``tol`` from the grid keeps ``ns * 1e-9``.
+    (M,) float times
     """
     t = np.asarray(ns, dtype=np.int64) * 1e-9
-    k = np.rint(t / dt)
-    grid = k * dt
-    return np.where(np.abs(grid - t) <= tol, grid, t)
+    grid = np.rint(t / dt) * dt
+    return np.where(np.abs(grid - t) <= tol, grid, t if fallback is None else fallback)
 
 
 def _header_stamp_ns(sec: int, nsec: int) -> int:

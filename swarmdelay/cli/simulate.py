@@ -6,7 +6,7 @@ import sys
 
 from . import common
 
-OPTIONS = {"save_every": 10, "transient": None, "out": None}
+OPTIONS = {"save_every": 10, "transient": None, "out": None, "bag": None}
 
 
 def register(sub) -> None:
@@ -22,6 +22,9 @@ def register(sub) -> None:
     g = p.add_argument_group("run options")
     g.add_argument("--out", default=None, metavar="TRAJ.npz",
                    help="save t, positions, velocities (and the CoM series) to this .npz")
+    g.add_argument("--bag", default=None, metavar="RUN.mcap",
+                   help="record the run as a ROS 2 bag (MCAP) with the emulation's topics, "
+                        "the swarm every --save-every steps")
     g.add_argument("--save-every", dest="save_every", type=int, default=None, metavar="K",
                    help="keep every K-th step of the agent states (default 10)")
     g.add_argument("--transient", type=float, default=None, metavar="T",
@@ -51,6 +54,8 @@ def human_summary(summary: dict) -> str:
                      f"({1e3 * summary['wall_time_s'] / p['t_end']:.1f} ms per time unit)")
     if summary.get("out"):
         lines.append(f"  saved     {summary['out']}")
+    if summary.get("bag"):
+        lines.append(f"  recorded  {summary['bag']}")
     return "\n".join(lines)
 
 
@@ -66,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"invalid save_every={save_every!r}: must be an integer >= 1")
     if opts["out"]:
         common.check_writable(opts["out"], "--out")
+    if opts["bag"]:
+        common.check_writable(opts["bag"], "--bag")
     from ..analysis import summarize
     from ..simulator import Simulator
     from ..trajectory import save_trajectory
@@ -73,17 +80,31 @@ def run(args: argparse.Namespace) -> int:
                f"dt={params.dt} ({params.n_steps} steps, {params.integrator})", args.quiet)
     sim = Simulator(params)
     progress = common.Progress("simulate", enabled=not args.quiet, unit_dt=params.dt)
-    result = sim.run(save_every=save_every, progress=progress)
-    if opts["out"]:
-        save_trajectory(opts["out"], result)
+    recorder = None
+    if opts["bag"]:  # the recording lives on the ROS side of the project (no rclpy needed)
+        from swarm_monitor.recorder import SwarmRecorder, record_simulation
+        recorder = SwarmRecorder(opts["bag"], params, {"source": "swarm simulate",
+                                 "layout": "in-process simulator", "record_every": save_every})
     try:
-        summary = summarize(result, opts["transient"])
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+        if recorder is None:
+            result = sim.run(save_every=save_every, progress=progress)
+        else:
+            result = record_simulation(sim, recorder, save_every=save_every, progress=progress)
+        if opts["out"]:
+            save_trajectory(opts["out"], result)
+        try:
+            summary = summarize(result, opts["transient"])
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        if recorder is not None:
+            recorder.analysis(summary, result.com_t, result.com_velocity)
+    finally:
+        if recorder is not None:
+            recorder.finish()
     summary = {"command": "simulate", "success": result.success, "message": result.message,
                **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),
-               "out": opts["out"]}
+               "out": opts["out"], "bag": opts["bag"]}
     if args.json:
         common.emit_json(summary)
     else:

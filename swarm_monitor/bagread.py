@@ -1,0 +1,297 @@
+"""Reading swarm bags back: MCAP -> the trajectory arrays of :mod:`swarmdelay.trajectory`.
+
+Pure ``mcap`` reading and the rclpy-free decoders of :mod:`swarm_monitor.messages`; no ROS
+installation is needed. The file is scanned record by record from the start, so a bag
+whose writer was killed (no summary, no footer, maybe half a chunk at the end) reads up to
+its last complete chunk; :attr:`BagContents.truncated` says so and
+:attr:`BagContents.problem` says where it stopped.
+
+Times: stamps are nanoseconds of simulated time; when the bag says which ``dt`` the run
+used (``swarm_params``), they are put back on the step grid ``k * dt``
+(:func:`~swarm_monitor.messages.snap_times`), so the arrays equal those of the run.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from swarmdelay.errors import DataError
+from swarmdelay.params import SwarmParams
+from swarmdelay.trajectory import Trajectory
+
+from . import messages as msgs
+from . import topics
+from .bag import QosProfile, decode_metadata, parse_qos_yaml
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class TopicInfo:
+    """One recorded topic (an MCAP channel)."""
+
+    topic: str
+    type: str
+    message_encoding: str
+    qos: list[QosProfile]
+    type_hash: str
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+
+
+@dataclass
+class BagContents:
+    """What a scan of a bag found.
+
+    Attributes
+    ----------
+    topics : topic -> :class:`TopicInfo` (counts of the messages actually readable)
+    metadata : metadata record name -> decoded mapping
+    messages : topic -> list of (log_time ns, publish_time ns, CDR bytes), in file order
+        (only for the topics asked for, when ``keep`` was true)
+    truncated : no footer was reached (the writer did not finish)
+    problem : why reading stopped early, or None
+    """
+
+    path: Path
+    profile: str
+    library: str
+    size_bytes: int
+    topics: dict[str, TopicInfo] = field(default_factory=dict)
+    metadata: dict[str, dict[str, Any]] = field(default_factory=dict)
+    messages: dict[str, list[tuple[int, int, bytes]]] = field(default_factory=dict)
+    chunk_count: int = 0
+    truncated: bool = False
+    problem: str | None = None
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    @property
+    def start_ns(self) -> int | None:
+        v = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
+        return min(v) if v else None
+
+    @property
+    def end_ns(self) -> int | None:
+        v = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
+        return max(v) if v else None
+
+    @property
+    def params(self) -> SwarmParams | None:
+        """The run's parameters from the ``swarm_params`` record (None if absent)."""
+        rec = self.metadata.get(topics.METADATA_PARAMS)
+        if rec is None:
+            return None
+        return SwarmParams.from_mapping(rec, source=f"bag {str(self.path)!r} ({topics.METADATA_PARAMS})")
+
+    @property
+    def run_info(self) -> dict[str, Any]:
+        return dict(self.metadata.get(topics.METADATA_RUN, {}))
+
+
+def _open_checked(path: str | Path):
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"bag {str(path)!r}: no such file")
+    if path.is_dir():
+        raise DataError(f"bag {str(path)!r} is a directory (give the .mcap file inside it)")
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise DataError(f"bag {str(path)!r}: cannot read ({exc.strerror})") from None
+    if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+        fh.close()
+        raise DataError(f"bag {str(path)!r}: not an MCAP file (no MCAP magic at the start)")
+    fh.seek(0)
+    return path, fh
+
+
+def scan_bag(path: str | Path, topics_wanted: Iterable[str] | None = None,
+             keep: bool = True) -> BagContents:
+    """Read every complete record of a bag from the start.
+
+    Parameters
+    ----------
+    topics_wanted : keep the messages of these topics only (default: all)
+    keep : keep message bytes at all (False: counts and times only)
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    path, fh = _open_checked(path)
+    wanted = None if topics_wanted is None else set(topics_wanted)
+    out = BagContents(path=path, profile="", library="", size_bytes=path.stat().st_size)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, TopicInfo] = {}
+    footer = False
+    offset_note = ""
+
+    def handle(rec) -> None:
+        if isinstance(rec, Message):
+            info = channels.get(rec.channel_id)
+            if info is None:
+                return
+            info.count += 1
+            t = rec.log_time
+            info.first_ns = t if info.first_ns is None else min(info.first_ns, t)
+            info.last_ns = t if info.last_ns is None else max(info.last_ns, t)
+            if keep and (wanted is None or info.topic in wanted):
+                out.messages.setdefault(info.topic, []).append((rec.log_time, rec.publish_time, rec.data))
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            if rec.id in channels:
+                return
+            sch = schemas.get(rec.schema_id)
+            md = rec.metadata or {}
+            try:
+                qos = parse_qos_yaml(md.get("offered_qos_profiles", ""))
+            except (DataError, ValueError):
+                qos = []
+            info = TopicInfo(rec.topic, sch.name if sch else "", rec.message_encoding, qos,
+                             md.get("topic_type_hash", ""))
+            channels[rec.id] = info
+            out.topics.setdefault(rec.topic, info)
+        elif isinstance(rec, Metadata):
+            out.metadata[rec.name] = decode_metadata(rec.metadata)
+        elif isinstance(rec, Header):
+            out.profile, out.library = rec.profile, rec.library
+
+    try:
+        reader = StreamReader(fh, emit_chunks=True, validate_crcs=False)
+        for rec in reader.records:
+            if isinstance(rec, Chunk):
+                try:
+                    inner = breakup_chunk(rec, validate_crc=True)
+                except Exception as exc:  # corrupt or half-written chunk data
+                    offset_note = f"an unreadable chunk ({type(exc).__name__}: {exc})"
+                    break
+                out.chunk_count += 1
+                for r in inner:
+                    handle(r)
+            elif isinstance(rec, Footer):
+                footer = True
+            elif isinstance(rec, DataEnd):
+                pass
+            else:
+                handle(rec)
+    except (McapError, EOFError, ValueError, OSError) as exc:
+        name = type(exc).__name__
+        offset_note = offset_note or ("the end of the file inside a record" if name == "EndOfFile"
+                                      else f"{name}: {exc}")
+    finally:
+        fh.close()
+    out.truncated = not footer
+    if out.truncated:
+        out.problem = (f"the bag was not finished (no summary); read {out.chunk_count} complete "
+                       f"chunks, {out.message_count} messages, stopping at "
+                       f"{offset_note or 'the end of the file'}")
+    return out
+
+
+@dataclass
+class RunRecord:
+    """A swarm run read back from a bag.
+
+    Attributes
+    ----------
+    trajectory : the arrays of :mod:`swarmdelay.trajectory` (``params`` from the bag)
+    run_info : the ``swarm_run`` metadata record
+    crossings_t, crossings : (M,), (M, 2) the recorded ``/swarm/poincare`` points
+    status : the last ``/swarm/status`` summary recorded (or None)
+    bag : the scan (topics, counts, truncation)
+    """
+
+    trajectory: Trajectory
+    run_info: dict[str, Any]
+    crossings_t: np.ndarray
+    crossings: np.ndarray
+    status: dict[str, Any] | None
+    bag: BagContents
+
+    @property
+    def truncated(self) -> bool:
+        return self.bag.truncated
+
+    @property
+    def params(self) -> SwarmParams | None:
+        return self.trajectory.params
+
+
+def _sorted_unique(items: list[tuple[int, Any]]) -> list[tuple[int, Any]]:
+    items = sorted(items, key=lambda x: x[0])
+    out, last = [], None
+    for ns, val in items:
+        if ns != last:
+            out.append((ns, val))
+            last = ns
+    return out
+
+
+def read_run(path: str | Path) -> RunRecord:
+    """Read a swarm bag into a :class:`RunRecord` (works on truncated bags).
+
+    Raises
+    ------
+    DataError when the file is missing, not MCAP, or holds no ``/swarm/com`` or
+    ``/swarm/states`` messages.
+    """
+    bag = scan_bag(path, topics_wanted=[topics.STATES[0], topics.COM[0], topics.POINCARE[0],
+                                        topics.STATUS[0]])
+    where = f"bag {str(bag.path)!r}"
+    params = bag.params
+    com_items = _sorted_unique([(ns, d) for ns, _, d in bag.messages.get(topics.COM[0], [])])
+    st_items = _sorted_unique([(ns, d) for ns, _, d in bag.messages.get(topics.STATES[0], [])])
+    if not com_items or not st_items:
+        missing = [t for t, items in ((topics.COM[0], com_items), (topics.STATES[0], st_items)) if not items]
+        extra = f" ({bag.problem})" if bag.truncated else ""
+        raise DataError(f"{where}: no {' or '.join(missing)} messages{extra}")
+
+    com_ns = np.empty(len(com_items), dtype=np.int64)
+    com = np.empty((len(com_items), 2))
+    comv = np.empty((len(com_items), 2))
+    frac = np.empty(len(com_items))
+    for i, (_, data) in enumerate(com_items):
+        com_ns[i], com[i], comv[i], frac[i] = msgs.decode_com(data)
+    st_ns = np.empty(len(st_items), dtype=np.int64)
+    pos_list, vel_list = [], []
+    n_agents = None
+    for i, (_, data) in enumerate(st_items):
+        st_ns[i], p, v, ids = msgs.decode_states(data)
+        if n_agents is None:
+            n_agents = len(p)
+        elif len(p) != n_agents:
+            raise DataError(f"{where}: /swarm/states changes size ({n_agents} then {len(p)} agents)")
+        order = np.argsort(ids, kind="stable")
+        pos_list.append(p[order])
+        vel_list.append(v[order])
+    if params is not None:
+        com_t = msgs.snap_times(com_ns, params.dt)
+        t = msgs.snap_times(st_ns, params.dt)
+        every = bag.run_info.get("record_every")
+        if isinstance(every, int) and every > 1:  # the simulator's grid (dt * every) * j
+            t = msgs.snap_times(st_ns, params.dt * every, fallback=t)
+    else:
+        com_t, t = com_ns * 1e-9, st_ns * 1e-9
+    traj = Trajectory(t=t, positions=np.stack(pos_list), velocities=np.stack(vel_list),
+                      com_t=com_t, com=com, com_velocity=comv,
+                      delayed_fraction=frac if np.isfinite(frac).any() else None, params=params)
+
+    cross = [msgs.decode_point(d) for _, _, d in bag.messages.get(topics.POINCARE[0], [])]
+    cross.sort(key=lambda c: c[0])
+    ct = np.array([c[0] * 1e-9 for c in cross])
+    cp = np.array([c[1][:2] for c in cross]).reshape(len(cross), 2)
+    status = None
+    st_msgs = bag.messages.get(topics.STATUS[0], [])
+    if st_msgs:
+        _, statuses = msgs.decode_status(max(st_msgs, key=lambda m: m[0])[2])
+        if statuses:
+            status = msgs.summary_from_key_values(statuses[0]["values"])
+    return RunRecord(traj, bag.run_info, ct, cp, status, bag)
