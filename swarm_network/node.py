@@ -172,6 +172,8 @@ class NetworkNode(Node):
             if not self.ready_to_start():
                 return
             self.started = True
+            if hasattr(self._progress, "start"):
+                self._progress.start = time.perf_counter()  # rates from the first step on
             self.get_logger().info(f"all {self.layout.n_groups} agent node(s) and the monitor "
                                    f"are up: starting {self.n_steps} steps")
         if self.stage == 0 and self.step - self.monitor_acked > self.settings.monitor_window:

@@ -101,3 +101,10 @@ def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],
         if ctx is not None:
             rclpy.try_shutdown(context=ctx)
     return code
+
+
+def drain(publishers, timeout_sec: float) -> None:
+    """Wait (bounded) until reliable publishers' messages are acknowledged."""
+    from rclpy.duration import Duration
+    for pub in publishers:
+        pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_sec * 1e9)))

@@ -59,6 +59,28 @@ def _cubic(ts: np.ndarray, ys: np.ndarray):
     return f
 
 
+def locate_crossing(t: np.ndarray, g: np.ndarray, others: np.ndarray, i: int):
+    """The root of ``g`` between samples i and i+1 (a sign change there) and ``others``
+    (S, d) at that time, from the cubic through samples ``lo .. lo+3`` with
+    ``lo = min(max(i - 1, 0), S - 4)`` (linear when S < 4).
+
+    A live monitor that holds those four samples gets the offline answer exactly.
+    """
+    if len(t) < 4:
+        s = g[i] / (g[i] - g[i + 1])
+        return t[i] + s * (t[i + 1] - t[i]), others[i] + s * (others[i + 1] - others[i])
+    lo = min(max(i - 1, 0), len(t) - 4)
+    ts = t[lo:lo + 4]
+    cg = _cubic(ts, g[lo:lo + 4])
+    a, b = t[i], t[i + 1]
+    if cg(a) * cg(b) > 0:  # the cubic lost the bracket (noisy data): fall back to linear
+        s = g[i] / (g[i] - g[i + 1])
+        tc = t[i] + s * (b - a)
+    else:
+        tc = brentq(cg, a, b, xtol=1e-14 * max(1.0, abs(b)), rtol=1e-15)
+    return tc, _cubic(ts, others[lo:lo + 4])(tc)
+
+
 def crossings(t: np.ndarray, y: np.ndarray, level: float = 0.0,
               others: np.ndarray | None = None, direction: int = 1):
     """Times where ``y`` crosses ``level`` in ``direction`` (+1 rising, -1 falling).
@@ -83,24 +105,9 @@ def crossings(t: np.ndarray, y: np.ndarray, level: float = 0.0,
         idx = np.nonzero((g[:-1] > 0.0) & (g[1:] <= 0.0))[0]
     times, vals = [], []
     for i in idx:
-        lo = min(max(i - 1, 0), len(t) - 4) if len(t) >= 4 else None
-        if lo is None:  # too few samples for a cubic: linear
-            s = g[i] / (g[i] - g[i + 1])
-            tc = t[i] + s * (t[i + 1] - t[i])
-            times.append(tc)
-            vals.append(others[i] + s * (others[i + 1] - others[i]))
-            continue
-        ts = t[lo:lo + 4]
-        cg = _cubic(ts, g[lo:lo + 4])
-        a, b = t[i], t[i + 1]
-        ga, gb = cg(a), cg(b)
-        if ga * gb > 0:  # the cubic lost the bracket (noisy data): fall back to linear
-            s = g[i] / (g[i] - g[i + 1])
-            tc = t[i] + s * (b - a)
-        else:
-            tc = brentq(cg, a, b, xtol=1e-14 * max(1.0, abs(b)), rtol=1e-15)
+        tc, val = locate_crossing(t, g, others, int(i))
         times.append(tc)
-        vals.append(_cubic(ts, others[lo:lo + 4])(tc))
+        vals.append(val)
     d = others.shape[1]
     return np.asarray(times), np.asarray(vals, dtype=float).reshape(len(times), d)
 

@@ -1,0 +1,69 @@
+"""Agent process: ``python -m swarm_agents --groups 0,1 --ros-args --params-file P``.
+
+Runs the listed agent groups, one node each, in one context and one executor, until the
+network says STOP (or goes silent for 3 step timeouts).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from swarm_ros.process import ParentWatch, read_configuration
+from swarm_ros.qos import LOCKSTEP
+from swarm_ros.runtime import EXIT_TIMEOUT, Stop, drain, lean_node_options, make_executor, run_process, spin
+
+from .node import AgentGroupNode
+
+
+def body(args: argparse.Namespace, ctx) -> int:
+    params, settings, layout, init = read_configuration(ctx, "swarm_agents")
+    groups = [int(g) for g in args.groups.split(",") if g.strip()]
+    for g in groups:
+        if not 0 <= g < layout.n_groups:
+            raise Stop(2, f"group {g} is not in 0..{layout.n_groups - 1}")
+    executor = make_executor(ctx)
+    nodes = []
+    for g in groups:
+        idx = layout.group_indices(g)
+        node = AgentGroupNode(params, settings, g, idx, init.positions[idx], init.velocities[idx],
+                              LOCKSTEP, **lean_node_options(ctx))
+        nodes.append(node)
+        executor.add_node(node)
+    watch = ParentWatch()
+    last_step = [0, time.monotonic()]
+    silence = 3 * settings.step_timeout + settings.startup_timeout
+
+    def tick() -> None:
+        watch.check()
+        for node in nodes:
+            node.try_start()
+        steps = sum(n.step * 16 + n.stage for n in nodes)
+        if steps != last_step[0]:
+            last_step[:] = [steps, time.monotonic()]
+        elif time.monotonic() - last_step[1] > silence:
+            raise Stop(EXIT_TIMEOUT, f"no delivery for {silence:.0f} s (network gone?): stopping "
+                       f"groups {groups} at step {min(n.step for n in nodes)}")
+
+    try:
+        spin(executor, lambda: all(n.finished for n in nodes), tick, tick_period=0.05)
+        # let the last UP messages drain before the context goes
+        drain([n.pub for n in nodes], 1.0)
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+    rejected = sum(n.rejected for n in nodes)
+    if rejected:
+        print(f"swarm_agents: groups {groups} rejected {rejected} malformed message(s)", file=sys.stderr)
+    return max(n.exit_code for n in nodes)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="swarm_agents", description=__doc__)
+    parser.add_argument("--groups", required=True, help="comma-separated group ids to run here")
+    return run_process("swarm_agents", body, parser, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

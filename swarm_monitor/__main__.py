@@ -1,0 +1,82 @@
+"""Monitor process: ``python -m swarm_monitor [--out RUN.mcap] [--trajectory T.npz]
+[--summary S.json] --ros-args --params-file P``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from swarm_ros.process import ParentWatch, read_configuration
+from swarm_ros.qos import LOCKSTEP, PUBLISHED, monitor_stream
+from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
+
+from .node import MonitorNode
+
+
+def body(args: argparse.Namespace, ctx) -> int:
+    params, settings, layout, _ = read_configuration(ctx, "swarm_monitor")
+    recorder = None
+    if args.out:
+        from .recorder import SwarmRecorder
+        recorder = SwarmRecorder(args.out, params, {
+            "source": "swarm run" if args.source == "network" else "swarm monitor",
+            "layout": layout.describe(), "agents_per_node": layout.agents_per_node,
+            "nodes_per_process": layout.nodes_per_process, "record_every": settings.record_every,
+            "delivery": settings.delivery, "run_id": settings.run_id})
+    node = MonitorNode(params, settings.run_id, settings.record_every, args.pose_every, recorder,
+                       monitor_stream(settings.monitor_window) if args.source == "network" else PUBLISHED,
+                       PUBLISHED, LOCKSTEP, source=args.source, transient=args.transient,
+                       **lean_node_options(ctx))
+    executor = make_executor(ctx)
+    executor.add_node(node)
+    watch = ParentWatch() if args.source == "network" else None
+    interrupted = False
+    try:
+        spin(executor, lambda: node.finished, watch.check if watch else None, tick_period=0.2)
+    except BaseException:
+        interrupted = True
+        raise
+    finally:
+        drain(node.out.values(), 1.0)
+        if recorder is not None:
+            recorder.finish()
+        _write_outputs(args, node, params, layout, settings, interrupted)
+        executor.remove_node(node)
+        node.destroy_node()
+    return node.exit_code
+
+
+def _write_outputs(args, node, params, layout, settings, interrupted: bool) -> None:
+    if args.trajectory and node.live.steps_done > 0:
+        from swarmdelay.trajectory import save_trajectory
+        from types import SimpleNamespace
+        a = node.live.arrays()
+        save_trajectory(args.trajectory, SimpleNamespace(**a, params=params))
+    if args.summary:
+        summary = dict(node.final_summary or {})
+        summary.update({
+            "steps_done": max(node.live.steps_done - 1, 0), "n_steps": params.n_steps,
+            "interrupted": interrupted, "network_exit_code": node.exit_code,
+            "layout": layout.describe(), "rejected_messages": node.rejected,
+            "crossings": len(node.live.crossing_times),
+        })
+        tmp = Path(args.summary + ".part")
+        from swarmdelay.cli.common import to_jsonable
+        tmp.write_text(json.dumps(to_jsonable(summary)))
+        tmp.replace(args.summary)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="swarm_monitor", description=__doc__)
+    parser.add_argument("--out", default=None, help="bag (.mcap) to record")
+    parser.add_argument("--trajectory", default=None, help="also save the trajectory (.npz)")
+    parser.add_argument("--summary", default=None, help="write the final summary (JSON) here")
+    parser.add_argument("--transient", type=float, default=None)
+    parser.add_argument("--pose-every", type=int, default=50)
+    parser.add_argument("--source", choices=("network", "topics"), default="network")
+    return run_process("swarm_monitor", body, parser, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

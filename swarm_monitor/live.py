@@ -1,0 +1,125 @@
+"""The monitor's brain as it runs (pure: numpy and the core analysis, no rclpy).
+
+:class:`LiveAnalysis` takes the swarm step by step — the centre of mass every step and
+the whole swarm every ``record_every`` steps — finds Poincaré crossings as they happen
+and produces at any time the same summary :func:`~swarmdelay.analysis.analyze_run`
+gives offline. Fed the in-process simulator's numbers it returns the simulator's
+summary exactly (the arrays are the same).
+
+Live section: the centre-of-mass *velocity* crossing ``V_y = 0`` upwards with
+``V_x > 0`` (the paper's velocity section about a resting mean velocity; immune to the
+drift of the rotation centre). Each crossing is located on the cubic through the four
+samples around it, exactly as :func:`swarmdelay.analysis.crossings` does offline, so a
+replayed run gives the same points.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from swarmdelay.analysis import analyze_run
+from swarmdelay.analysis.poincare import locate_crossing
+
+
+class LiveAnalysis:
+    """Accumulate a run of ``n_steps`` steps of size ``dt``.
+
+    Memory: 5 doubles per step for the CoM series, 4N doubles per recorded snapshot.
+    """
+
+    def __init__(self, dt: float, n_agents: int, n_steps: int, record_every: int = 10):
+        self.dt = float(dt)
+        self.n = int(n_agents)
+        self.n_steps = int(n_steps)
+        self.record_every = int(record_every)
+        size = self.n_steps + 1
+        self.com = np.empty((size, 2))
+        self.com_velocity = np.empty((size, 2))
+        self.delayed_fraction = np.empty(size)
+        n_snap = self.n_steps // self.record_every + 1
+        self.positions = np.empty((n_snap, self.n, 2))
+        self.velocities = np.empty((n_snap, self.n, 2))
+        self.steps_done = 0      # CoM samples held (steps 0 .. steps_done - 1)
+        self.snapshots = 0
+        self.crossing_times: list[float] = []
+        self.crossing_points: list[np.ndarray] = []
+        self._pending: list[int] = []   # brackets [i, i+1] waiting for sample i+2
+
+    # ---- input -----------------------------------------------------------------------
+    def add_state(self, step: int, positions: np.ndarray, velocities: np.ndarray,
+                  delayed_fraction: float) -> tuple[np.ndarray, np.ndarray, list]:
+        """Take the whole swarm at grid ``step`` (must be the next one).
+
+        Returns (R, V, new crossings as [(t, V at t)]).
+        """
+        com = positions.mean(axis=0)
+        comv = velocities.mean(axis=0)
+        new = self.add_com(step, com, comv, delayed_fraction)
+        if step % self.record_every == 0:
+            self.add_snapshot(step, positions, velocities)
+        return com, comv, new
+
+    def add_com(self, step: int, com: np.ndarray, com_velocity: np.ndarray,
+                delayed_fraction: float) -> list:
+        if step != self.steps_done:
+            raise ValueError(f"state of step {step} arrived, expected step {self.steps_done}")
+        if step > self.n_steps:
+            raise ValueError(f"step {step} beyond the run's {self.n_steps} steps")
+        self.com[step] = com
+        self.com_velocity[step] = com_velocity
+        self.delayed_fraction[step] = delayed_fraction
+        self.steps_done = step + 1
+        return self._find_crossings(step)
+
+    def add_snapshot(self, step: int, positions: np.ndarray, velocities: np.ndarray) -> None:
+        j = step // self.record_every
+        if j != self.snapshots:
+            raise ValueError(f"snapshot of step {step} out of order (expected step "
+                             f"{self.snapshots * self.record_every})")
+        self.positions[j] = positions
+        self.velocities[j] = velocities
+        self.snapshots = j + 1
+
+    def _find_crossings(self, k: int) -> list:
+        vy = self.com_velocity[:, 1]
+        if k >= 1 and vy[k - 1] < 0.0 <= vy[k]:
+            self._pending.append(k - 1)
+        # a bracket [i, i+1] is located once its four cubic samples i-1 .. i+2 are in
+        ready = [i for i in self._pending if k >= max(i - 1, 0) + 3]
+        self._pending = [i for i in self._pending if i not in ready]
+        return [c for i in ready for c in self._locate(i, k + 1)]
+
+    def finalize(self) -> list:
+        """Locate brackets still waiting at the end of the run (from the last samples,
+        as the offline computation does)."""
+        ready, self._pending = self._pending, []
+        return [c for i in ready for c in self._locate(i, self.steps_done)]
+
+    def _locate(self, i: int, size: int) -> list:
+        lo = min(max(i - 1, 0), max(size - 4, 0))
+        hi = min(lo + 4, size)
+        t = self.dt * np.arange(lo, hi)
+        tc, val = locate_crossing(t, self.com_velocity[lo:hi, 1], self.com_velocity[lo:hi], i - lo)
+        if val[0] <= 0.0:
+            return []
+        self.crossing_times.append(float(tc))
+        self.crossing_points.append(val)
+        return [(float(tc), val)]
+
+    # ---- output ----------------------------------------------------------------------
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What has been taken so far, in the trajectory (npz) layout."""
+        s, j = self.steps_done, self.snapshots
+        return {
+            "t": self.dt * self.record_every * np.arange(j),
+            "positions": self.positions[:j], "velocities": self.velocities[:j],
+            "com_t": self.dt * np.arange(s), "com": self.com[:s],
+            "com_velocity": self.com_velocity[:s], "delayed_fraction": self.delayed_fraction[:s],
+        }
+
+    def summary(self, transient: float | None = None) -> dict[str, Any]:
+        """:func:`analyze_run` of everything so far (``transient`` default: half)."""
+        a = self.arrays()
+        return analyze_run(a["com_t"], a["com"], a["com_velocity"], a["t"], a["positions"],
+                           a["velocities"], transient, a["delayed_fraction"])

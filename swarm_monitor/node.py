@@ -1,0 +1,211 @@
+"""The monitor node: live analysis, topics for Foxglove, and the bag of the run.
+
+Input, one of:
+
+* ``source="network"`` (``swarm run``): the network's step-end states on
+  ``/swarm/net/state`` (the whole swarm every step); the monitor acknowledges them on
+  ``/swarm/net/ack`` so the network never runs more than ``monitor_window`` steps ahead.
+* ``source="topics"`` (``swarm monitor``, e.g. fed by ``swarm replay``): the recorded
+  topics ``/swarm/com`` (every step) and ``/swarm/states`` (every ``record_every``).
+
+Output: ``/swarm/com``, ``/swarm/states``, ``/swarm/poses``, ``/swarm/poincare``,
+``/swarm/status`` (see :mod:`swarm_monitor.topics`), published from the same serialized
+bytes that go into the bag (network source only: on the topics source these topics are
+the input and only ``/swarm/poincare`` and ``/swarm/status`` are published). Log times
+in the bag are the message stamps (simulated time).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import UInt8MultiArray
+
+from swarm_ros import protocol as wire
+from swarmdelay.params import SwarmParams
+
+from . import messages as msgs
+from . import topics
+from .live import LiveAnalysis
+
+STATE_TOPIC = "/swarm/net/state"
+ACK_TOPIC = "/swarm/net/ack"
+
+#: publish the live classification every this many simulated time units
+STATUS_EVERY = 50.0
+#: acknowledge every this many steps
+ACK_EVERY = 10
+
+
+class MonitorNode(Node):
+    """Monitor of one run.
+
+    Parameters
+    ----------
+    params : the run's model parameters
+    run_id : protocol run id (network source)
+    record_every : keep and record the whole swarm every K steps
+    pose_every : publish /swarm/poses every this many steps (a multiple of record_every)
+    recorder : a :class:`~swarm_monitor.recorder.SwarmRecorder` or None (no bag)
+    qos_in, qos_out, qos_lockstep : QoS profiles
+    source : "network" or "topics"
+    transient : time units discarded by the final summary (None: half the run)
+    """
+
+    def __init__(self, params: SwarmParams, run_id: int, record_every: int, pose_every: int,
+                 recorder, qos_in, qos_out, qos_lockstep, source: str = "network",
+                 transient: float | None = None, progress=None, **node_options):
+        super().__init__("swarm_monitor", **node_options)
+        self.params = params
+        self.run_id = run_id
+        self.record_every = record_every
+        self.pose_every = max(record_every, pose_every - pose_every % record_every)
+        self.recorder = recorder
+        self.source = source
+        self.transient = transient
+        self.live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, record_every)
+        self.finished = False
+        self.exit_code = 0
+        self.rejected = 0
+        self.final_summary: dict | None = None
+        self._next_status = STATUS_EVERY
+        self._progress = progress
+        self._com_pending: dict[int, tuple] = {}
+        out = {}
+        if source == "network":
+            self.state_sub = self.create_subscription(UInt8MultiArray, STATE_TOPIC, self._on_state,
+                                                      qos_in, raw=True)
+            self.ack_pub = self.create_publisher(UInt8MultiArray, ACK_TOPIC, qos_lockstep)
+            for name, type_cls in ((topics.COM[0], Odometry), (topics.STATES[0], PointCloud2)):
+                out[name] = self.create_publisher(type_cls, name, qos_out)
+            from geometry_msgs.msg import PoseArray
+            out[topics.POSES[0]] = self.create_publisher(PoseArray, topics.POSES[0], qos_out)
+        else:
+            self.com_sub = self.create_subscription(Odometry, topics.COM[0], self._on_com, qos_in, raw=True)
+            self.states_sub = self.create_subscription(PointCloud2, topics.STATES[0], self._on_states,
+                                                       qos_in, raw=True)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        out[topics.POINCARE[0]] = self.create_publisher(PointStamped, topics.POINCARE[0], qos_out)
+        out[topics.STATUS[0]] = self.create_publisher(DiagnosticArray, topics.STATUS[0], qos_out)
+        self.out = out
+
+    # ---- helpers ----------------------------------------------------------------------
+    def _emit(self, topic: str, data: bytes, t: float, record: bool = True) -> None:
+        pub = self.out.get(topic)
+        if pub is not None:
+            pub.publish(data)
+        if record and self.recorder is not None:
+            self.recorder.bag.write(topic, data, msgs.time_to_ns(t))
+
+    def matched(self) -> bool:
+        if self.source == "network":
+            return self.state_sub.get_publisher_count() >= 1 and self.ack_pub.get_subscription_count() >= 1
+        return True
+
+    def _ack(self, step: int) -> None:
+        self.ack_pub.publish(wire.wrap_cdr(wire.encode_control(self.run_id, wire.ACK, step)))
+
+    # ---- network source ---------------------------------------------------------------
+    def _on_state(self, raw: bytes) -> None:
+        if self.finished:
+            return
+        try:
+            data = wire.unwrap_cdr(raw)
+            h = wire.decode_header(data, self.run_id)
+            if h.kind == wire.STOP:
+                self._finish(h.stage)
+                return
+            if h.kind != wire.STATE or h.count != self.params.n_agents:
+                raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} with count {h.count} on {STATE_TOPIC}")
+            r, v, frac = wire.decode_state(data, h)
+            step = h.step
+            if step != self.live.steps_done:
+                raise wire.ProtocolError(f"state of step {step}, expected {self.live.steps_done}")
+        except wire.ProtocolError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
+            return
+        t = step * self.params.dt
+        com, comv, new = self.live.add_state(step, r, v, frac)
+        self._emit(topics.CLOCK[0], msgs.encode_clock(t), t) if self.recorder is not None else None
+        self._emit(topics.COM[0], msgs.encode_com(t, com, comv, frac), t)
+        if step % self.record_every == 0:
+            self._emit(topics.STATES[0], msgs.encode_states(t, r, v), t)
+        if step % self.pose_every == 0:
+            self._emit(topics.POSES[0], msgs.encode_poses(t, r, v), t)
+        self._crossings(new)
+        self._maybe_status(t)
+        if step % ACK_EVERY == 0 or step == self.params.n_steps:
+            self._ack(step)
+        if self._progress is not None:
+            self._progress(step, self.params.n_steps)
+
+    # ---- topics source ----------------------------------------------------------------
+    def _on_com(self, raw: bytes) -> None:
+        if self.finished:
+            return
+        try:
+            ns, com, comv, frac = msgs.decode_com(raw)
+        except Exception as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected /swarm/com: {exc}", throttle_duration_sec=5.0)
+            return
+        step = int(round(ns * 1e-9 / self.params.dt))
+        if step < self.live.steps_done:
+            return  # a replay loop started over: keep the first pass
+        try:
+            new = self.live.add_com(step, com, comv, frac)
+        except ValueError as exc:
+            self.rejected += 1
+            self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
+            return
+        t = step * self.params.dt
+        self._crossings(new)
+        if step == self.params.n_steps:
+            self._finish(0)
+
+    def _on_states(self, raw: bytes) -> None:
+        if self.finished:
+            return
+        try:
+            ns, r, v = msgs.decode_states(raw)[:3]
+            step = int(round(ns * 1e-9 / self.params.dt))
+            if step // self.record_every == self.live.snapshots:
+                self.live.add_snapshot(step, r, v)
+        except Exception as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected /swarm/states: {exc}", throttle_duration_sec=5.0)
+
+    # ---- analysis outputs ---------------------------------------------------------------
+    def _crossings(self, new) -> None:
+        for tc, val in new:
+            self._emit(topics.POINCARE[0], msgs.encode_point(tc, val), tc)
+
+    def _maybe_status(self, t: float) -> None:
+        if t + 1e-9 < self._next_status:
+            return
+        self._next_status += STATUS_EVERY
+        try:
+            summary = self.live.summary()
+        except ValueError:
+            return
+        self._emit(topics.STATUS[0], msgs.encode_status(t, summary), t)
+
+    def _finish(self, code: int) -> None:
+        self.finished = True
+        self.exit_code = code
+        self._crossings(self.live.finalize())
+        if self.live.steps_done >= 16:
+            try:
+                self.final_summary = self.live.summary(self.transient)
+            except ValueError as exc:
+                self.get_logger().error(f"no summary: {exc}")
+            if self.final_summary is not None:
+                t = (self.live.steps_done - 1) * self.params.dt
+                self._emit(topics.STATUS[0], msgs.encode_status(t, self.final_summary), t)

@@ -1,0 +1,1 @@
+"""The emulated range-dependent network node."""

@@ -1,0 +1,50 @@
+"""Network process: ``python -m swarm_network --ros-args --params-file P``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from swarm_ros.process import ParentWatch, read_configuration
+from swarm_ros.qos import CLOCK, LOCKSTEP, monitor_stream
+from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
+from swarmdelay.cli.common import Progress
+
+from .node import NetworkNode
+
+
+def body(args: argparse.Namespace, ctx) -> int:
+    params, settings, layout, init = read_configuration(ctx, "swarm_network")
+    progress = Progress("run", enabled=not args.quiet, unit_dt=params.dt)
+    node = NetworkNode(params, settings, layout, init, LOCKSTEP, monitor_stream(settings.monitor_window),
+                       CLOCK, progress=progress, **lean_node_options(ctx))
+    executor = make_executor(ctx)
+    executor.add_node(node)
+    watch = ParentWatch()
+
+    def tick() -> None:
+        watch.check()
+        node.try_advance()      # start-up needs polling: matching raises no callback
+        node.check_timeouts()
+
+    try:
+        spin(executor, lambda: node.finished, tick, tick_period=0.1)
+        drain([*node.down_pubs, node.state_pub], 2.0)
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+    if node.rejected:
+        print("swarm_network: rejected messages: " + ", ".join(f"{k} {v}" for k, v in node.rejected.items()),
+              file=sys.stderr)
+    if node.error:
+        print(f"swarm_network: error: {node.error}", file=sys.stderr, flush=True)
+    return node.exit_code
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="swarm_network", description=__doc__)
+    parser.add_argument("--quiet", action="store_true")
+    return run_process("swarm_network", body, parser, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

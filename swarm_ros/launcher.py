@@ -1,0 +1,187 @@
+"""Start, watch and stop the processes of one emulation run (pure: subprocess, no rclpy).
+
+Order: the monitor, the network, then the agent processes, each a child of this process
+in its own session (so a terminal's Ctrl-C reaches only us, and we stop the children in
+an orderly way). Every child gets the run's ``ROS_DOMAIN_ID`` and discovery settings,
+and a params file with the validated configuration. Only processes started here are
+ever signalled, by PID.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from swarmdelay.params import SwarmParams
+
+from .layout import Layout
+
+EXIT_INTERRUPTED = 130
+
+
+@dataclass
+class Child:
+    name: str
+    role: str
+    popen: subprocess.Popen
+    returncode: int | None = None
+
+
+@dataclass
+class RunOutcome:
+    """How the run ended: the network's exit code and every child's."""
+
+    network_code: int | None
+    codes: dict[str, int | None] = field(default_factory=dict)
+    interrupted: bool = False
+    killed: list[str] = field(default_factory=list)
+    wall_time: float = 0.0
+
+    @property
+    def exit_code(self) -> int:
+        if self.interrupted:
+            return EXIT_INTERRUPTED
+        if self.network_code is None:
+            return 1
+        if self.network_code != 0:
+            return self.network_code
+        bad = [c for c in self.codes.values() if c not in (0, None)]
+        return bad[0] if bad else 0
+
+
+class Launcher:
+    """The processes of one run.
+
+    Parameters
+    ----------
+    params_file : ROS params YAML every node reads
+    layout : how agents are grouped into nodes and processes
+    env : environment of the children (domain id, discovery range, ...)
+    monitor_args : extra arguments of the monitor process (--out, --summary, ...)
+    """
+
+    def __init__(self, params_file: Path, layout: Layout, env: dict, monitor_args: list[str],
+                 quiet: bool = False, stdout=None):
+        self.params_file = Path(params_file)
+        self.layout = layout
+        self.env = env
+        self.monitor_args = monitor_args
+        self.quiet = quiet
+        self.stdout = stdout if stdout is not None else sys.stderr
+        self.children: list[Child] = []
+        self.started = 0.0
+
+    def _spawn(self, name: str, role: str, module: str, args: list[str]) -> Child:
+        cmd = [sys.executable, "-m", module, *args, "--ros-args", "--params-file",
+               str(self.params_file), "--log-level", "warn"]
+        popen = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL, stdout=self.stdout,
+                                 stderr=None, start_new_session=True)
+        child = Child(name, role, popen)
+        self.children.append(child)
+        return child
+
+    def start(self) -> None:
+        self.started = time.monotonic()
+        self._spawn("monitor", "monitor", "swarm_monitor", self.monitor_args)
+        self._spawn("network", "network", "swarm_network", ["--quiet"] if self.quiet else [])
+        for i, groups in enumerate(self.layout.processes()):
+            self._spawn(f"agents{i}", "agents", "swarm_agents", ["--groups", ",".join(map(str, groups))])
+
+    def alive(self) -> list[Child]:
+        out = []
+        for c in self.children:
+            if c.returncode is None:
+                c.returncode = c.popen.poll()
+            if c.returncode is None:
+                out.append(c)
+        return out
+
+    def child(self, name: str) -> Child:
+        return next(c for c in self.children if c.name == name)
+
+    def wait(self, drain_timeout: float = 30.0) -> RunOutcome:
+        """Until the network has ended and the others followed (or were stopped)."""
+        net = self.child("network")
+        try:
+            while net.popen.poll() is None:
+                time.sleep(0.05)
+                if self.child("monitor").popen.poll() is not None and net.popen.poll() is None:
+                    # the monitor is gone before the network: the network will time out on
+                    # its ACKs; nothing else to do but wait for that
+                    pass
+            net.returncode = net.popen.returncode
+            deadline = time.monotonic() + drain_timeout
+            while self.alive() and time.monotonic() < deadline:
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            return self.stop(interrupted=True)
+        killed = self._kill_leftovers()
+        return self._outcome(killed=killed)
+
+    def stop(self, interrupted: bool = True, grace: float = 20.0) -> RunOutcome:
+        """SIGINT to every child still running (agents and network first, the monitor
+        last so it can finish the bag), SIGKILL whatever is left after ``grace`` s."""
+        order = sorted(self.alive(), key=lambda c: c.role == "monitor")
+        for c in order:
+            if c.role != "monitor":
+                _signal(c, signal.SIGINT)
+        deadline = time.monotonic() + grace / 2
+        while any(c.role != "monitor" for c in self.alive()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        for c in self.alive():
+            _signal(c, signal.SIGINT)
+        deadline = time.monotonic() + grace / 2
+        while self.alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        killed = self._kill_leftovers()
+        return self._outcome(interrupted=interrupted, killed=killed)
+
+    def _kill_leftovers(self) -> list[str]:
+        killed = []
+        for c in self.alive():
+            _signal(c, signal.SIGKILL)
+            c.popen.wait(timeout=10)
+            c.returncode = c.popen.returncode
+            killed.append(c.name)
+        return killed
+
+    def _outcome(self, interrupted: bool = False, killed=()) -> RunOutcome:
+        self.alive()
+        net = self.child("network")
+        return RunOutcome(network_code=net.returncode,
+                          codes={c.name: c.returncode for c in self.children},
+                          interrupted=interrupted, killed=list(killed),
+                          wall_time=time.monotonic() - self.started)
+
+    @property
+    def pids(self) -> dict[str, int]:
+        return {c.name: c.popen.pid for c in self.children}
+
+
+def _signal(child: Child, sig: int) -> None:
+    try:
+        os.kill(child.popen.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def child_env(base: dict, domain_id: int, discovery_range: str = "LOCALHOST",
+              static_peers: str | None = None) -> dict:
+    env = dict(base)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery_range
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    if static_peers:
+        env["ROS_STATIC_PEERS"] = static_peers
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+def describe_params(params: SwarmParams) -> str:
+    return (f"N={params.n_agents} a={params.a} tau={params.tau} eps={params.eps} "
+            f"t_end={params.t_end} dt={params.dt} ({params.n_steps} steps, {params.integrator})")

@@ -1,0 +1,138 @@
+"""``swarm run``: the swarm as a real ROS 2 graph — agent nodes, the network, the monitor."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import sys
+import tempfile
+from pathlib import Path
+
+from . import common
+
+OPTIONS = {
+    "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": 1,
+    "record_every": 10, "delivery": "branches", "step_timeout": 10.0, "startup_timeout": 60.0,
+    "lost_agent_policy": "abort", "transient": None, "domain_id": None,
+    "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "run", help="run the swarm over ROS 2: agent nodes, the range-dependent network, the monitor",
+        description="Start the network node, the monitor and the agent processes as children "
+                    "in an isolated ROS domain, run the configured swarm in lockstep, record it "
+                    "(--out RUN.mcap) and print the same summary as 'swarm simulate'. Ctrl-C "
+                    "stops every child and finalizes the bag.")
+    common.add_config_argument(p)
+    common.add_param_flags(p)
+    g = p.add_argument_group("run options (also accepted as keys of the config file)")
+    g.add_argument("--out", default=None, metavar="RUN.mcap", help="record the run as a rosbag2 MCAP")
+    g.add_argument("--trajectory", default=None, metavar="TRAJ.npz",
+                   help="also save the trajectory in the layout of 'swarm simulate --out'")
+    g.add_argument("--agents-per-node", dest="agents_per_node", type=int, default=None, metavar="G",
+                   help="agents per agent node (default: all in one node; 1 = one node per agent)")
+    g.add_argument("--per-agent", action="store_true", help="one node per agent (same as --agents-per-node 1)")
+    g.add_argument("--nodes-per-process", dest="nodes_per_process", type=int, default=None, metavar="P",
+                   help="agent nodes per agent process (default 1)")
+    g.add_argument("--record-every", dest="record_every", type=int, default=None, metavar="K",
+                   help="record the whole swarm every K steps (default 10, like --save-every)")
+    g.add_argument("--delivery", choices=("branches", "positions"), default=None,
+                   help="what the network sends: which version of each sender (default), or the "
+                        "delivered positions themselves (13x more bytes at N=150)")
+    g.add_argument("--step-timeout", dest="step_timeout", type=float, default=None, metavar="S",
+                   help="seconds a step may take before the run ends naming the missing agents (default 10)")
+    g.add_argument("--startup-timeout", dest="startup_timeout", type=float, default=None, metavar="S",
+                   help="seconds to wait for all nodes to come up (default 60)")
+    g.add_argument("--lost-agent-policy", dest="lost_agent_policy", choices=("abort", "drop"), default=None,
+                   help="on a lost agent process: end the run (default) or go on without it")
+    g.add_argument("--transient", type=float, default=None, metavar="T",
+                   help="time units discarded before classifying (default: half the run)")
+    g.add_argument("--domain-id", dest="domain_id", type=int, default=None, metavar="ID",
+                   help="ROS_DOMAIN_ID (default: a free one, leased for this run)")
+    g.add_argument("--discovery-range", dest="discovery_range", default=None,
+                   choices=("LOCALHOST", "SUBNET", "SYSTEM_DEFAULT", "OFF"),
+                   help="ROS_AUTOMATIC_DISCOVERY_RANGE of the children (default LOCALHOST)")
+    g.add_argument("--static-peers", dest="static_peers", default=None, metavar="HOSTS",
+                   help="ROS_STATIC_PEERS of the children (semicolon-separated addresses)")
+    common.add_output_flags(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import ConfigError
+    params, opts = common.resolve(args, OPTIONS)
+    if args.per_agent:
+        opts["agents_per_node"] = 1
+    if opts["agents_per_node"] is None:
+        opts["agents_per_node"] = params.n_agents
+    from swarm_ros.layout import Layout
+    from swarm_ros.rosparams import RunSettings
+    try:
+        settings = RunSettings(
+            run_id=random.SystemRandom().randrange(1, 2**31),
+            agents_per_node=min(int(opts["agents_per_node"]), params.n_agents),
+            nodes_per_process=int(opts["nodes_per_process"]), delivery=opts["delivery"],
+            record_every=int(opts["record_every"]), monitor_window=int(opts["monitor_window"]),
+            step_timeout=float(opts["step_timeout"]), startup_timeout=float(opts["startup_timeout"]),
+            lost_agent_policy=opts["lost_agent_policy"])
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from None
+    layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    for key in ("out", "trajectory"):
+        if opts[key]:
+            common.check_writable(opts[key], f"--{key}")
+    # build the initial condition here once, so a bad one fails before any process starts
+    from ..initial import initial_state
+    initial_state(params)
+
+    from swarm_ros.launcher import Launcher, child_env, describe_params
+    from swarm_ros.rosparams import write_params_file
+    from ..domains import lease_domain
+
+    lease = lease_domain(opts["domain_id"])
+    workdir = Path(tempfile.mkdtemp(prefix="swarm-run-"))
+    try:
+        params_file = write_params_file(workdir / "params.yaml", params, settings)
+        summary_file = workdir / "summary.json"
+        monitor_args = ["--summary", str(summary_file)]
+        if opts["out"]:
+            monitor_args += ["--out", str(opts["out"])]
+        if opts["trajectory"]:
+            monitor_args += ["--trajectory", str(opts["trajectory"])]
+        if opts["transient"] is not None:
+            monitor_args += ["--transient", str(float(opts["transient"]))]
+        env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])
+        common.log(f"run: {describe_params(params)}; {layout.describe()}; "
+                   f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
+        launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet)
+        launcher.start()
+        outcome = launcher.wait()
+        summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
+    finally:
+        lease.release()
+        for f in workdir.glob("*"):
+            f.unlink()
+        workdir.rmdir()
+    code = outcome.exit_code
+    result = {"command": "run", "success": code == 0, "exit_code": code,
+              "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
+              "layout": layout.describe(), "wall_time_s": outcome.wall_time,
+              "child_exit_codes": outcome.codes, "killed": outcome.killed,
+              "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
+    if "state" not in summary:
+        result.setdefault("state", None)
+        result.setdefault("dynamics", None)
+    if args.json:
+        common.emit_json(result)
+    elif summary.get("state"):
+        from .simulate import human_summary
+        print(human_summary(result))
+        print(f"  layout    {layout.describe()}")
+    if code != 0:
+        what = "interrupted" if outcome.interrupted else f"failed (exit {code})"
+        print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"
+              + (f"; bag finalized: {opts['out']}" if opts["out"] else ""), file=sys.stderr)
+    return code
