@@ -1,0 +1,168 @@
+"""The ROS 2 emulation started as real processes by ``swarm run``.
+
+The proof that the network node implements the model: for the same configuration the
+positions recorded by ``swarm run`` equal those of ``swarm simulate`` at every step.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _run(cmd, *args, timeout=600, check=True):
+    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"exit {proc.returncode}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def _both(swarm_cmd, tmp_path, *args, run_args=()):
+    """(run summary, run trajectory, simulate summary, simulate trajectory) for args."""
+    rt, st = tmp_path / "run.npz", tmp_path / "sim.npz"
+    rs = json.loads(_run(swarm_cmd, "run", *args, *run_args, "--record-every", "1",
+                         "--trajectory", str(rt), "--out", str(tmp_path / "run.mcap"), "--json").stdout)
+    ss = json.loads(_run(swarm_cmd, "simulate", *args, "--save-every", "1", "--out", str(st),
+                         "--json", "-q").stdout)
+    return rs, np.load(rt), ss, np.load(st)
+
+
+def _assert_same_trajectory(a, b):
+    assert a["positions"].shape == b["positions"].shape
+    for key in ("positions", "velocities", "com", "com_velocity", "delayed_fraction"):
+        diff = np.abs(a[key] - b[key]).max()
+        assert diff <= 1e-9, f"{key} differs by {diff}"
+    # in fact the arithmetic is the same, so the numbers are identical
+    assert np.array_equal(a["positions"], b["positions"])
+
+
+def test_per_agent_nodes_equal_simulator(swarm_cmd, tmp_path):
+    rs, rt, ss, st = _both(swarm_cmd, tmp_path, "--n-agents", "6", "--t-end", "3", "--eps", "0.3",
+                           "--seed", "5", run_args=("--per-agent", "--nodes-per-process", "3"))
+    assert rs["success"] and "6 agent node(s) (one node per agent)" in rs["layout"]
+    assert rs["layout"].endswith("2 agent process(es)")
+    _assert_same_trajectory(rt, st)
+    assert rt["positions"].shape == (301, 6, 2)
+
+
+def test_batched_paper_swarm_equals_simulator_2000_steps(swarm_cmd, tmp_path):
+    rs, rt, ss, st = _both(swarm_cmd, tmp_path, "--t-end", "20", "--eps", "0.25",
+                           run_args=("--agents-per-node", "75"))
+    assert rt["positions"].shape == (2001, 150, 2)
+    _assert_same_trajectory(rt, st)
+    # and the summary is the simulator's, number for number
+    for key in ("state", "dynamics", "lock_period"):
+        assert rs[key] == ss[key]
+    assert rs["metrics"] == ss["metrics"]
+
+
+def test_smooth_rk4_repulsion_with_positions_delivery(swarm_cmd, tmp_path):
+    rs, rt, ss, st = _both(swarm_cmd, tmp_path, "--n-agents", "8", "--t-end", "2", "--k", "20",
+                           "--integrator", "rk4", "--c-r", "0.05", "--l-r", "0.2",
+                           "--initial", "ring", "--init-noise", "0.05", "--eps", "0.5",
+                           run_args=("--delivery", "positions", "--agents-per-node", "3"))
+    _assert_same_trajectory(rt, st)
+
+
+def test_bag_of_a_run_holds_every_step(swarm_cmd, tmp_path):
+    bag = tmp_path / "r.mcap"
+    _run(swarm_cmd, "run", "--n-agents", "5", "--t-end", "1", "--out", str(bag), "-q")
+    from mcap.reader import make_reader
+    with open(bag, "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = summary.statistics.channel_message_counts
+    topics = {c.topic: counts.get(cid, 0) for cid, c in summary.channels.items()}
+    assert topics["/swarm/com"] == 101 and topics["/clock"] == 101
+    assert topics["/swarm/states"] == 11  # every record_every = 10 steps, t = 0 included
+    assert topics["/swarm/status"] >= 1
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["--tau", "-1"], "tau=-1.0"),
+    (["--agents-per-node", "0"], "agents_per_node=0"),
+    (["--step-timeout", "-2"], "step_timeout=-2.0"),
+    (["--out", "/no/such/dir/x.mcap"], "/no/such/dir"),
+])
+def test_bad_input_fails_before_starting_anything(swarm_cmd, args, fragment):
+    t0 = time.monotonic()
+    proc = _run(swarm_cmd, "run", "--t-end", "1", *args, check=False)
+    assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert time.monotonic() - t0 < 20
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _wait_for(pred, timeout, what):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_ctrl_c_stops_every_child_and_finalizes_the_bag(swarm_cmd, tmp_path):
+    bag = tmp_path / "long.mcap"
+    proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "20", "--t-end", "100000",
+                             "--out", str(bag), "--json"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: len(_children_of(proc.pid)) >= 3, 30, "the run's children")
+        children = _children_of(proc.pid)
+        _wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert json.loads(out)["interrupted"] is True
+    assert not [c for c in children if Path(f"/proc/{c}").exists()], "children left running"
+    from mcap.reader import make_reader
+    with open(bag, "rb") as f:
+        summary = make_reader(f).get_summary()  # a finished bag has a summary section
+    assert summary is not None and summary.statistics.message_count > 100
+
+
+def test_lost_agent_process_ends_the_run_naming_it(swarm_cmd, tmp_path):
+    bag = tmp_path / "lost.mcap"
+    proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "12", "--agents-per-node", "4",
+                             "--t-end", "100000", "--step-timeout", "2", "--out", str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: len(_children_of(proc.pid)) >= 3, 30, "the run's children")
+        _wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
+        agents = [c for c in _children_of(proc.pid)
+                  if "swarm_agents" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
+        assert len(agents) == 3  # one process per node of 4 agents
+        victim = next(c for c in agents if b"--groups\x001\x00" in Path(f"/proc/{c}/cmdline").read_bytes())
+        os.kill(victim, signal.SIGKILL)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 3, err
+    assert "timed out" in err and "agents 4-7 (groups [1])" in err and "last completed step" in err
+    from mcap.reader import make_reader
+    with open(bag, "rb") as f:
+        assert make_reader(f).get_summary() is not None  # finalized

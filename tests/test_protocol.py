@@ -1,0 +1,88 @@
+"""The emulation's wire format: round trips and the rejection of bad messages (no ROS)."""
+import numpy as np
+import pytest
+
+from swarm_ros import protocol as wire
+from swarm_ros.layout import Layout
+
+
+def test_up_round_trip_through_the_cdr_envelope():
+    rng = np.random.default_rng(0)
+    r, v = rng.normal(size=(2, 7, 2))
+    raw = wire.wrap_cdr(wire.encode_up(99, 12, 1, 3, r, v))
+    data = wire.unwrap_cdr(raw)
+    h = wire.decode_header(data, 99)
+    assert (h.step, h.stage, h.group, h.kind, h.count) == (12, 1, 3, wire.UP, 7)
+    r2, v2 = wire.decode_up(data, h)
+    assert np.array_equal(r2, r) and np.array_equal(v2, v)
+
+
+def test_envelope_is_what_rclpy_serializes():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import UInt8MultiArray
+    payload = bytes(range(37))
+    assert bytes(wire.unwrap_cdr(wire.wrap_cdr(payload))) == payload
+    msg = UInt8MultiArray()
+    msg.data = payload
+    assert serialize_message(msg) == wire.wrap_cdr(payload)
+    assert bytes(deserialize_message(wire.wrap_cdr(payload), UInt8MultiArray).data) == payload
+
+
+@pytest.mark.parametrize("sharp", [True, False])
+def test_down_round_trip(sharp):
+    rng = np.random.default_rng(1)
+    n, g = 11, 4
+    r_del, r_now = rng.normal(size=(2, n, 2))
+    h = (rng.random((g, n)) > 0.5).astype(float) if sharp else rng.random((g, n))
+    data = wire.unwrap_cdr(wire.wrap_cdr(wire.encode_down(5, 3, 0, 2, r_del, r_now, h, sharp)))
+    hd = wire.decode_header(data, 5)
+    kind, rd, rn, hh = wire.decode_down(data, hd, n)
+    assert kind == "branches"
+    assert np.array_equal(rd, r_del) and np.array_equal(rn, r_now) and np.array_equal(hh, h)
+
+
+def test_positions_and_state_round_trip():
+    rng = np.random.default_rng(2)
+    x, r_now = rng.normal(size=(3, 5, 2)), rng.normal(size=(5, 2))
+    data = wire.encode_down_positions(1, 0, 1, 0, x, r_now)
+    kind, x2, rn2 = wire.decode_down(data, wire.decode_header(data), 5)
+    assert kind == "positions" and np.array_equal(x2, x) and np.array_equal(rn2, r_now)
+    r, v = rng.normal(size=(2, 5, 2))
+    data = wire.encode_state(1, 40, r, v, 0.75)
+    r2, v2, f = wire.decode_state(data, wire.decode_header(data))
+    assert np.array_equal(r2, r) and np.array_equal(v2, v) and f == 0.75
+
+
+@pytest.mark.parametrize("mutate,fragment", [
+    (lambda b: b[:20], "shorter than"),
+    (lambda b: b"XXXX" + b[4:], "bad magic"),
+    (lambda b: b[:-8], "payload of"),
+    (lambda b: b + b"\0" * 8, "payload of"),
+])
+def test_malformed_messages_are_rejected(mutate, fragment):
+    r = np.zeros((3, 2))
+    data = wire.encode_up(7, 0, 0, 0, r, r)
+    with pytest.raises(wire.ProtocolError, match=fragment):
+        bad = mutate(data)
+        wire.decode_up(bad, wire.decode_header(bad, 7))
+
+
+def test_other_run_and_non_finite_values_are_rejected():
+    r = np.zeros((3, 2))
+    with pytest.raises(wire.ProtocolError, match="run id 8 is not this run's"):
+        wire.decode_header(wire.encode_up(8, 0, 0, 0, r, r), 7)
+    bad = r.copy()
+    bad[1, 0] = np.nan
+    data = wire.encode_up(7, 0, 0, 0, bad, r)
+    with pytest.raises(wire.ProtocolError, match="NaN or inf"):
+        wire.decode_up(data, wire.decode_header(data, 7))
+    with pytest.raises(wire.ProtocolError, match="not a little-endian CDR"):
+        wire.unwrap_cdr(b"\x01\x02")
+
+
+def test_layout_groups_and_processes():
+    lay = Layout(10, 4, 2)
+    assert lay.n_groups == 3 and lay.group_sizes() == [4, 4, 2]
+    assert lay.processes() == [[0, 1], [2]]
+    assert list(lay.group_indices(2)) == [8, 9]
+    assert lay.agents_of_groups([0, 2]) == "agents 0-3, 8-9"
