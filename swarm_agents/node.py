@@ -19,6 +19,7 @@ from swarmdelay.params import SwarmParams
 from swarmdelay.stepper import GroupStepper
 
 UP_TOPIC = "/swarm/net/up"
+TABLES_TOPIC = "/swarm/net/tables"
 
 
 def down_topic(group: int) -> str:
@@ -58,10 +59,15 @@ class AgentGroupNode(Node):
         self.pub = self.create_publisher(UInt8MultiArray, UP_TOPIC, qos)
         self.sub = self.create_subscription(UInt8MultiArray, down_topic(group), self._on_down,
                                             qos, raw=True)
+        self.tables_sub = self.create_subscription(UInt8MultiArray, TABLES_TOPIC, self._on_tables,
+                                                   qos, raw=True)
+        self._tables = None      # (step, stage, r_delayed, r_now) of the current stage
+        self._delivery = None    # (step, stage, decoded delivery)
 
     # -- start: the first UP is also the node's hello -------------------------------------
     def matched(self) -> bool:
-        return self.pub.get_subscription_count() >= 1 and self.sub.get_publisher_count() >= 1
+        return (self.pub.get_subscription_count() >= 1 and self.sub.get_publisher_count() >= 1
+                and self.tables_sub.get_publisher_count() >= 1)
 
     def try_start(self) -> bool:
         """Publish the state at step 0 once both directions are matched."""
@@ -76,7 +82,29 @@ class AgentGroupNode(Node):
         self.pub.publish(wire.wrap_cdr(wire.encode_up(
             self.settings.run_id, self.step, s, self.group, rs, vs)))
 
-    # -- one delivery -------------------------------------------------------------------
+    # -- one delivery: the broadcast tables and this group's branches, in any order -----
+    def _reject(self, exc: Exception) -> None:
+        self.rejected += 1
+        self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
+
+    def _current(self, h) -> None:
+        if h.step != self.step or h.stage != self.stage:
+            raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} for step {h.step} stage {h.stage}, "
+                                     f"expected step {self.step} stage {self.stage}")
+
+    def _on_tables(self, raw: bytes) -> None:
+        try:
+            data = wire.unwrap_cdr(raw)
+            h = wire.decode_header(data, self.settings.run_id)
+            if h.kind != wire.TABLES:
+                raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} on {TABLES_TOPIC}")
+            self._current(h)
+            self._tables = wire.decode_tables(data, h, self.n)
+        except wire.ProtocolError as exc:
+            self._reject(exc)
+            return
+        self._advance()
+
     def _on_down(self, raw: bytes) -> None:
         try:
             data = wire.unwrap_cdr(raw)
@@ -85,26 +113,29 @@ class AgentGroupNode(Node):
                 self.finished = True
                 self.exit_code = h.stage
                 return
-            if h.group != self.group or h.step != self.step or h.stage != self.stage:
-                raise wire.ProtocolError(
-                    f"delivery for group {h.group} step {h.step} stage {h.stage}, "
-                    f"expected group {self.group} step {self.step} stage {self.stage}")
+            if h.group != self.group:
+                raise wire.ProtocolError(f"delivery for group {h.group} on group {self.group}'s topic")
+            self._current(h)
             if h.count != len(self.stepper.indices):
                 raise wire.ProtocolError(f"delivery for {h.count} agents, group has "
                                          f"{len(self.stepper.indices)}")
-            delivered = wire.decode_down(data, h, self.n)
+            self._delivery = wire.decode_down(data, h, self.n)
         except wire.ProtocolError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
+            self._reject(exc)
             return
+        self._advance()
+
+    def _advance(self) -> None:
+        if self._tables is None or self._delivery is None:
+            return
+        (r_del, r_now), delivered = self._tables, self._delivery
+        self._tables = self._delivery = None
         idx = self.stepper.indices
         if delivered[0] == "branches":
-            _, r_del, r_now, hb = delivered
-            attr, rep = agent_sums_from_branches(self._rs, idx, hb, r_del, r_now,
+            attr, rep = agent_sums_from_branches(self._rs, idx, delivered[1], r_del, r_now,
                                                  self.params.l_r, self.with_repulsion)
         else:
-            _, x, r_now = delivered
-            attr, rep = agent_sums_from_positions(self._rs, idx, x, r_now,
+            attr, rep = agent_sums_from_positions(self._rs, idx, delivered[1], r_now,
                                                   self.params.l_r, self.with_repulsion)
         self.stepper.absorb(self.stage, attr, rep)
         if self.stage + 1 < self.stepper.stages:

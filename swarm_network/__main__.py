@@ -28,13 +28,19 @@ def body(args: argparse.Namespace, ctx) -> int:
 
     try:
         spin(executor, lambda: node.finished, tick, tick_period=0.1)
-        drain([*node.down_pubs, node.state_pub], 2.0)
+        drain([*node.down_pubs, node.tables_pub, node.state_pub], 2.0)
     finally:
         executor.remove_node(node)
         node.destroy_node()
     if node.rejected:
         print("swarm_network: rejected messages: " + ", ".join(f"{k} {v}" for k, v in node.rejected.items()),
               file=sys.stderr)
+    if args.stats:
+        import json
+        from pathlib import Path
+        tmp = Path(args.stats + ".part")
+        tmp.write_text(json.dumps(node.stats()))
+        tmp.replace(args.stats)
     if node.error:
         print(f"swarm_network: error: {node.error}", file=sys.stderr, flush=True)
     return node.exit_code
@@ -43,6 +49,7 @@ def body(args: argparse.Namespace, ctx) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="swarm_network", description=__doc__)
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--stats", default=None, help="write the run's network statistics (JSON) here")
     return run_process("swarm_network", body, parser, argv)
 
 

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt8MultiArray
 
-from swarm_agents.node import UP_TOPIC, down_topic
+from swarm_agents.node import TABLES_TOPIC, UP_TOPIC, down_topic
 from swarm_ros import protocol as wire
 from swarm_ros.layout import Layout
 from swarm_ros.rosparams import RunSettings
@@ -81,12 +81,16 @@ class NetworkNode(Node):
         self.monitor_acked = -1
         self.rejected: dict[str, int] = {}
         self.last_delayed_fraction = float("nan")
+        self.started_at = 0.0
+        self.stepping_time = 0.0
         self._wait_since = time.monotonic()
         self._progress = progress
+        from swarm_ros.qos import gather
         self.up_sub = self.create_subscription(UInt8MultiArray, UP_TOPIC, self._on_up,
-                                               qos_lockstep, raw=True)
+                                               gather(layout.n_groups), raw=True)
         self.down_pubs = [self.create_publisher(UInt8MultiArray, down_topic(g), qos_lockstep)
                           for g in range(layout.n_groups)]
+        self.tables_pub = self.create_publisher(UInt8MultiArray, TABLES_TOPIC, qos_lockstep)
         self.state_pub = self.create_publisher(UInt8MultiArray, STATE_TOPIC, qos_monitor)
         self.ack_sub = self.create_subscription(UInt8MultiArray, ACK_TOPIC, self._on_ack,
                                                 qos_lockstep, raw=True)
@@ -106,6 +110,7 @@ class NetworkNode(Node):
         """Every group's hello is in, every delivery and the monitor link matched."""
         return (not self.missing_groups() and self.state_pub.get_subscription_count() >= 1
                 and self.ack_sub.get_publisher_count() >= 1
+                and self.tables_pub.get_subscription_count() >= len(self.active)
                 and all(self.down_pubs[g].get_subscription_count() >= 1 for g in self.active))
 
     def unmatched(self) -> str:
@@ -116,6 +121,9 @@ class NetworkNode(Node):
         nd = [g for g in self.active if self.down_pubs[g].get_subscription_count() < 1]
         if nd:
             parts.append(f"delivery topics of groups {nd} unmatched")
+        nt = self.tables_pub.get_subscription_count()
+        if nt < len(self.active):
+            parts.append(f"tables topic matched by {nt} of {len(self.active)} agent nodes")
         if self.state_pub.get_subscription_count() < 1 or self.ack_sub.get_publisher_count() < 1:
             parts.append("monitor not matched")
         return "; ".join(parts) or "nothing"
@@ -172,6 +180,7 @@ class NetworkNode(Node):
             if not self.ready_to_start():
                 return
             self.started = True
+            self.started_at = time.perf_counter()
             if hasattr(self._progress, "start"):
                 self._progress.start = time.perf_counter()  # rates from the first step on
             self.get_logger().info(f"all {self.layout.n_groups} agent node(s) and the monitor "
@@ -198,13 +207,14 @@ class NetworkNode(Node):
             self.last_delayed_fraction = frac
             self._publish_state(step, frac)
         rid = self.settings.run_id
+        self.tables_pub.publish(wire.wrap_cdr(wire.encode_tables(rid, step, s, r_del, r_stage)))
         for g in sorted(self.active):
             rows = self.layout.group_indices(g)
             lo, hi = rows[0], rows[-1] + 1
             if self.settings.delivery == "positions":
-                payload = wire.encode_down_positions(rid, step, s, g, x[lo:hi], r_stage)
+                payload = wire.encode_down_positions(rid, step, s, g, x[lo:hi])
             else:
-                payload = wire.encode_down(rid, step, s, g, r_del, r_stage, h[lo:hi], p.sharp)
+                payload = wire.encode_down(rid, step, s, g, h[lo:hi], p.sharp)
             self.down_pubs[g].publish(wire.wrap_cdr(payload))
         self._got = set()
         self._wait_since = time.monotonic()
@@ -230,10 +240,21 @@ class NetworkNode(Node):
         self.finished = True
         self.exit_code = code
         self.error = error
+        self.stepping_time = time.perf_counter() - self.started_at if self.started else 0.0
         stop = wire.wrap_cdr(wire.encode_control(self.settings.run_id, wire.STOP, self.step, code))
         for g in range(self.layout.n_groups):
             self.down_pubs[g].publish(stop)
         self.state_pub.publish(stop)
+
+    def stats(self) -> dict:
+        """What the network knows of the run: steps, wall time, rejected messages."""
+        steps = self.step if self.finished and self.exit_code == 0 else max(self.step - 1, 0)
+        return {"steps_done": steps, "n_steps": self.n_steps, "stepping_wall_s": self.stepping_time,
+                "steps_per_s": steps / self.stepping_time if self.stepping_time > 0 else None,
+                "time_units_per_s": steps * self.params.dt / self.stepping_time if self.stepping_time > 0 else None,
+                "rejected_messages": dict(self.rejected), "error": self.error or None,
+                "dropped_groups": {str(g): s for g, s in self.lost.items()},
+                "exit_code": self.exit_code}
 
     # ---- watchdog ---------------------------------------------------------------------
     def check_timeouts(self) -> None:

@@ -65,11 +65,12 @@ class Launcher:
     """
 
     def __init__(self, params_file: Path, layout: Layout, env: dict, monitor_args: list[str],
-                 quiet: bool = False, stdout=None):
+                 quiet: bool = False, stdout=None, network_args: list[str] | None = None):
         self.params_file = Path(params_file)
         self.layout = layout
         self.env = env
         self.monitor_args = monitor_args
+        self.network_args = list(network_args or [])
         self.quiet = quiet
         self.stdout = stdout if stdout is not None else sys.stderr
         self.children: list[Child] = []
@@ -87,7 +88,8 @@ class Launcher:
     def start(self) -> None:
         self.started = time.monotonic()
         self._spawn("monitor", "monitor", "swarm_monitor", self.monitor_args)
-        self._spawn("network", "network", "swarm_network", ["--quiet"] if self.quiet else [])
+        self._spawn("network", "network", "swarm_network",
+                    (["--quiet"] if self.quiet else []) + self.network_args)
         for i, groups in enumerate(self.layout.processes()):
             self._spawn(f"agents{i}", "agents", "swarm_agents", ["--groups", ",".join(map(str, groups))])
 

@@ -14,23 +14,26 @@ kind               direction               payload
 =================  ======================  ==============================================
 ``UP``             agent group -> network  (count, 4) x, y, vx, vy of the group's agents
                                            at (step, stage); stage 0 is the grid state
-``DOWN_BITS``      network -> group        r(t - tau) (N, 2), r(t) (N, 2), then the
-                                           branches h_ij (count, N) packed 8 per byte
+``TABLES``         network -> all groups   r(t - tau) (N, 2) and r(t) (N, 2) at the stage
+                                           time: the two versions of every sender
+``DOWN_BITS``      network -> group        the branches h_ij (count, N) packed 8 per byte
                                            (sharp H: 1 = delivered delayed)
-``DOWN_WEIGHTS``   network -> group        r(t - tau), r(t), then h_ij (count, N) float64
-                                           (smooth H)
-``DOWN_POSITIONS`` network -> group        x_ij (count, N, 2), then r(t) (N, 2): the
-                                           delivered positions themselves
+``DOWN_WEIGHTS``   network -> group        h_ij (count, N) float64 (smooth H)
+``DOWN_POSITIONS`` network -> group        x_ij (count, N, 2): the delivered positions
+                                           themselves
 ``STATE``          network -> monitor      (N, 4) grid state at ``step``, then the
                                            fraction of pairs delivered delayed
 ``ACK``            monitor -> network      none: the monitor has the states up to step
 ``STOP``           network -> all          none: the run is over (``stage`` = exit code)
 =================  ======================  ==============================================
 
-DOWN_BITS/DOWN_WEIGHTS carry, for each receiver i and sender j, which version of j's
-position the network delivers: x_ij = h_ij r_j(t - tau) + (1 - h_ij) r_j(t). It is an
-exact encoding of the delivered positions, 13 times smaller than DOWN_POSITIONS for
-N = 150; the receiving agent evaluates x_ij and nothing else.
+TABLES (broadcast once per stage) with DOWN_BITS/DOWN_WEIGHTS (one per group) carry, for
+each receiver i and sender j, which version of j's position the network delivers:
+x_ij = h_ij r_j(t - tau) + (1 - h_ij) r_j(t). It is an exact encoding of the delivered
+positions, 13 times smaller than DOWN_POSITIONS for N = 150 in one group, and with one
+node per agent it keeps a stage at ~N (32 + N/8) bytes instead of 32 N^2 (which overran
+Fast DDS's shared-memory segments at N = 150). The receiving agent evaluates x_ij and
+nothing else; r(t) also serves the (never delayed) short-range repulsion.
 """
 from __future__ import annotations
 
@@ -43,9 +46,10 @@ MAGIC = b"SWD1"
 HEADER = struct.Struct("<4sIqiiii")
 HEADER_SIZE = HEADER.size  # 32
 
-UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP = 1, 2, 3, 4, 5, 6, 7
+UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP, TABLES = 1, 2, 3, 4, 5, 6, 7, 8
 KIND_NAMES = {UP: "UP", DOWN_BITS: "DOWN_BITS", DOWN_WEIGHTS: "DOWN_WEIGHTS",
-              DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP"}
+              DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP",
+              TABLES: "TABLES"}
 
 
 class ProtocolError(ValueError):
@@ -75,18 +79,20 @@ def encode_up(run_id: int, step: int, stage: int, group: int, r: np.ndarray, v: 
     return _header(run_id, step, stage, group, UP, len(r)) + _f64(state)
 
 
-def encode_down(run_id: int, step: int, stage: int, group: int, r_delayed: np.ndarray,
-                r_now: np.ndarray, h: np.ndarray, sharp: bool) -> bytes:
+def encode_tables(run_id: int, step: int, stage: int, r_delayed: np.ndarray,
+                  r_now: np.ndarray) -> bytes:
+    return _header(run_id, step, stage, -1, TABLES, len(r_now)) + _f64(r_delayed, r_now)
+
+
+def encode_down(run_id: int, step: int, stage: int, group: int, h: np.ndarray, sharp: bool) -> bytes:
     g = h.shape[0]
     if sharp:
-        bits = np.packbits(h > 0.0).tobytes()
-        return _header(run_id, step, stage, group, DOWN_BITS, g) + _f64(r_delayed, r_now) + bits
-    return _header(run_id, step, stage, group, DOWN_WEIGHTS, g) + _f64(r_delayed, r_now, h)
+        return _header(run_id, step, stage, group, DOWN_BITS, g) + np.packbits(h > 0.0).tobytes()
+    return _header(run_id, step, stage, group, DOWN_WEIGHTS, g) + _f64(h)
 
 
-def encode_down_positions(run_id: int, step: int, stage: int, group: int, x: np.ndarray,
-                          r_now: np.ndarray) -> bytes:
-    return _header(run_id, step, stage, group, DOWN_POSITIONS, x.shape[0]) + _f64(x, r_now)
+def encode_down_positions(run_id: int, step: int, stage: int, group: int, x: np.ndarray) -> bytes:
+    return _header(run_id, step, stage, group, DOWN_POSITIONS, x.shape[0]) + _f64(x)
 
 
 def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_fraction: float) -> bytes:
@@ -136,30 +142,31 @@ def decode_up(data, h: Header) -> tuple[np.ndarray, np.ndarray]:
     return state[:, :2], state[:, 2:]
 
 
+def decode_tables(data, h: Header, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(r_delayed, r_now), each (N, 2), of a TABLES message."""
+    if h.count != n:
+        raise ProtocolError(f"TABLES for {h.count} senders, the run has {n}")
+    t = _payload(data, h, 32 * n).view("<f8")
+    return (_finite(t[:2 * n].reshape(n, 2), "delayed positions"),
+            _finite(t[2 * n:].reshape(n, 2), "positions"))
+
+
 def decode_down(data, h: Header, n: int):
     """Delivery for ``h.count`` receivers from ``n`` senders.
 
-    Returns ``("branches", r_delayed, r_now, h (count, N))`` or ``("positions", x, r_now)``.
+    Returns ``("branches", h (count, N))`` or ``("positions", x (count, N, 2))``.
     """
     g = h.count
     if h.kind == DOWN_POSITIONS:
-        raw = _payload(data, h, 16 * g * n + 16 * n).view("<f8")
-        x = raw[:2 * g * n].reshape(g, n, 2)
-        r_now = raw[2 * g * n:].reshape(n, 2)
-        return ("positions", _finite(x, "delivered positions"), _finite(r_now, "positions"))
-    tables = 32 * n
+        x = _payload(data, h, 16 * g * n).view("<f8").reshape(g, n, 2)
+        return ("positions", _finite(x, "delivered positions"))
     if h.kind == DOWN_BITS:
-        raw = _payload(data, h, tables + (g * n + 7) // 8)
-        hb = np.unpackbits(raw[tables:], count=g * n).reshape(g, n).astype(np.float64)
-    elif h.kind == DOWN_WEIGHTS:
-        raw = _payload(data, h, tables + 8 * g * n)
-        hb = raw[tables:].view("<f8").reshape(g, n)
-    else:
-        raise ProtocolError(f"{KIND_NAMES[h.kind]} is not a delivery")
-    t = raw[:tables].view("<f8")
-    r_del = _finite(t[:2 * n].reshape(n, 2), "delayed positions")
-    r_now = _finite(t[2 * n:].reshape(n, 2), "positions")
-    return ("branches", r_del, r_now, _finite(hb, "branches"))
+        raw = _payload(data, h, (g * n + 7) // 8)
+        return ("branches", np.unpackbits(raw, count=g * n).reshape(g, n).astype(np.float64))
+    if h.kind == DOWN_WEIGHTS:
+        hb = _payload(data, h, 8 * g * n).view("<f8").reshape(g, n)
+        return ("branches", _finite(hb, "branches"))
+    raise ProtocolError(f"{KIND_NAMES[h.kind]} is not a delivery")
 
 
 def decode_state(data, h: Header):

@@ -8,6 +8,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 LOCKSTEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+def gather(n_writers: int) -> QoSProfile:
+    """The network's subscription to the stage states of ``n_writers`` agent groups.
+
+    A keyless topic's KEEP_LAST depth bounds the reader's history across *all* writers,
+    so it must hold one message of every group at once (plus slack), or the hellos of a
+    one-node-per-agent swarm overwrite each other.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(16, 2 * n_writers + 16),
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
 #: Network -> monitor states: the network lets the monitor lag by at most
 #: ``monitor_window`` steps (flow control by ACK), so this depth never drops a state.
 def monitor_stream(window: int) -> QoSProfile:

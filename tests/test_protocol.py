@@ -34,19 +34,23 @@ def test_down_round_trip(sharp):
     n, g = 11, 4
     r_del, r_now = rng.normal(size=(2, n, 2))
     h = (rng.random((g, n)) > 0.5).astype(float) if sharp else rng.random((g, n))
-    data = wire.unwrap_cdr(wire.wrap_cdr(wire.encode_down(5, 3, 0, 2, r_del, r_now, h, sharp)))
+    data = wire.unwrap_cdr(wire.wrap_cdr(wire.encode_down(5, 3, 0, 2, h, sharp)))
     hd = wire.decode_header(data, 5)
-    kind, rd, rn, hh = wire.decode_down(data, hd, n)
-    assert kind == "branches"
-    assert np.array_equal(rd, r_del) and np.array_equal(rn, r_now) and np.array_equal(hh, h)
+    kind, hh = wire.decode_down(data, hd, n)
+    assert kind == "branches" and np.array_equal(hh, h)
+    if sharp:  # 8 branches per byte
+        assert len(data) == wire.HEADER_SIZE + (g * n + 7) // 8
+    tab = wire.encode_tables(5, 3, 0, r_del, r_now)
+    rd, rn = wire.decode_tables(tab, wire.decode_header(tab, 5), n)
+    assert np.array_equal(rd, r_del) and np.array_equal(rn, r_now)
 
 
 def test_positions_and_state_round_trip():
     rng = np.random.default_rng(2)
     x, r_now = rng.normal(size=(3, 5, 2)), rng.normal(size=(5, 2))
-    data = wire.encode_down_positions(1, 0, 1, 0, x, r_now)
-    kind, x2, rn2 = wire.decode_down(data, wire.decode_header(data), 5)
-    assert kind == "positions" and np.array_equal(x2, x) and np.array_equal(rn2, r_now)
+    data = wire.encode_down_positions(1, 0, 1, 0, x)
+    kind, x2 = wire.decode_down(data, wire.decode_header(data), 5)
+    assert kind == "positions" and np.array_equal(x2, x)
     r, v = rng.normal(size=(2, 5, 2))
     data = wire.encode_state(1, 40, r, v, 0.75)
     r2, v2, f = wire.decode_state(data, wire.decode_header(data))

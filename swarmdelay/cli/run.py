@@ -107,10 +107,13 @@ def run(args: argparse.Namespace) -> int:
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])
         common.log(f"run: {describe_params(params)}; {layout.describe()}; "
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
-        launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet)
+        stats_file = workdir / "network.json"
+        launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
+                            network_args=["--stats", str(stats_file)])
         launcher.start()
         outcome = launcher.wait()
         summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
+        network = json.loads(stats_file.read_text()) if stats_file.exists() else {}
     finally:
         lease.release()
         for f in workdir.glob("*"):
@@ -119,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     code = outcome.exit_code
     result = {"command": "run", "success": code == 0, "exit_code": code,
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
-              "layout": layout.describe(), "wall_time_s": outcome.wall_time,
+              "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
     if "state" not in summary:
@@ -131,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
         from .simulate import human_summary
         print(human_summary(result))
         print(f"  layout    {layout.describe()}")
+        if network.get("time_units_per_s"):
+            print(f"  speed     {network['time_units_per_s']:.2f} time units per wall second "
+                  f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
     if code != 0:
         what = "interrupted" if outcome.interrupted else f"failed (exit {code})"
         print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"
