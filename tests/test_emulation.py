@@ -166,3 +166,30 @@ def test_lost_agent_process_ends_the_run_naming_it(swarm_cmd, tmp_path):
     from mcap.reader import make_reader
     with open(bag, "rb") as f:
         assert make_reader(f).get_summary() is not None  # finalized
+
+
+def _run_state(swarm_cmd, *args):
+    return json.loads(_run(swarm_cmd, "run", *args, "--json", "-q").stdout)
+
+
+def test_emulated_swarm_ring_at_rest_vs_moving_torus_short(swarm_cmd):
+    """A smaller, shorter variant (N=50, 300 time units, seed 0): eps=0.01 keeps the CoM
+    at rest on a counter-rotating ring, eps=0.25 sets it moving quasi-periodically."""
+    from swarmdelay.analysis.classify import REST_SPEED
+    ring = _run_state(swarm_cmd, "--n-agents", "50", "--eps", "0.01", "--t-end", "300")
+    torus = _run_state(swarm_cmd, "--n-agents", "50", "--eps", "0.25", "--t-end", "300")
+    assert ring["dynamics"] == "rest" and ring["state"] == "ring_counter_rotating"
+    assert torus["dynamics"] == "quasi_periodic"
+    assert torus["metrics"]["com_speed_rms"] > 10 * REST_SPEED > 100 * ring["metrics"]["com_speed_rms"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("eps,seed,expected", [
+    (0.01, 0, "rest"), (0.25, 0, "quasi_periodic"), (0.5, 4, "periodic")])
+def test_emulated_paper_states_full(swarm_cmd, eps, seed, expected):
+    """The paper's three cases through the real ROS graph, 1000 time units each. (Seed 4
+    at eps=0.5: the simulator survey found the periodic attractor from 3 of 10 seeds.)"""
+    s = _run_state(swarm_cmd, "--eps", str(eps), "--seed", str(seed), "--t-end", "1000")
+    assert s["dynamics"] == expected, s["metrics"]
+    if expected == "periodic":
+        assert s["metrics"]["com_amplitude"] > 0.15
