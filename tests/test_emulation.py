@@ -173,11 +173,12 @@ def _run_state(swarm_cmd, *args):
 
 
 def test_emulated_swarm_ring_at_rest_vs_moving_torus_short(swarm_cmd):
-    """A smaller, shorter variant (N=50, 300 time units, seed 0): eps=0.01 keeps the CoM
-    at rest on a counter-rotating ring, eps=0.25 sets it moving quasi-periodically."""
+    """A smaller, shorter variant (N=50, seed 0): eps=0.01 keeps the CoM at rest on a
+    counter-rotating ring (300 time units: the ring's transient decays slowly), eps=0.25
+    sets it moving quasi-periodically (150 time units)."""
     from swarmdelay.analysis.classify import REST_SPEED
     ring = _run_state(swarm_cmd, "--n-agents", "50", "--eps", "0.01", "--t-end", "300")
-    torus = _run_state(swarm_cmd, "--n-agents", "50", "--eps", "0.25", "--t-end", "300")
+    torus = _run_state(swarm_cmd, "--n-agents", "50", "--eps", "0.25", "--t-end", "150")
     assert ring["dynamics"] == "rest" and ring["state"] == "ring_counter_rotating"
     assert torus["dynamics"] == "quasi_periodic"
     assert torus["metrics"]["com_speed_rms"] > 10 * REST_SPEED > 100 * ring["metrics"]["com_speed_rms"]
