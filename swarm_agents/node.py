@@ -13,7 +13,7 @@ from rclpy.node import Node
 from std_msgs.msg import UInt8MultiArray
 
 from swarm_ros import protocol as wire
-from swarm_ros.rosparams import RunSettings
+from swarm_ros.settings import RunSettings
 from swarmdelay.kernels import agent_sums_from_branches, agent_sums_from_positions
 from swarmdelay.params import SwarmParams
 from swarmdelay.stepper import GroupStepper

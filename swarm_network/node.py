@@ -26,7 +26,7 @@ from std_msgs.msg import UInt8MultiArray
 from swarm_agents.node import TABLES_TOPIC, UP_TOPIC, down_topic
 from swarm_ros import protocol as wire
 from swarm_ros.layout import Layout
-from swarm_ros.rosparams import RunSettings
+from swarm_ros.settings import RunSettings
 from swarmdelay.initial import InitialState
 from swarmdelay.integrators import TABLEAUX
 from swarmdelay.kernels import delivered_positions, delivery_weights

@@ -227,3 +227,30 @@ class SwarmParams:
 
 
 PARAM_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SwarmParams))
+
+
+def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Undo the ROS 2 parameter encoding (ROS parameters cannot be null): ``k <= 0`` is
+    sharp H, ``init_radius <= 0`` the default radius, an empty ``init_file`` none, and a
+    one-element ``kappa`` list a scalar. Other keys pass through unchanged."""
+    out = dict(values)
+    if isinstance(out.get("k"), (int, float)) and not isinstance(out.get("k"), bool) and out["k"] <= 0:
+        out["k"] = None
+    if isinstance(out.get("init_radius"), (int, float)) and out["init_radius"] <= 0:
+        out["init_radius"] = None
+    if out.get("init_file") == "":
+        out["init_file"] = None
+    if isinstance(out.get("kappa"), list) and len(out["kappa"]) == 1:
+        out["kappa"] = out["kappa"][0]
+    return out
+
+
+def unwrap_ros_params_file(data: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The parameters of a ROS 2 params YAML (``<node or /**>: ros__parameters: {...}``),
+    merged over its node entries, or None when ``data`` is not in that format."""
+    if not data or not all(isinstance(v, dict) and "ros__parameters" in v for v in data.values()):
+        return None
+    merged: dict[str, Any] = {}
+    for entry in data.values():
+        merged.update(entry["ros__parameters"])
+    return from_ros_values(merged)

@@ -140,13 +140,19 @@ def resolve(args: argparse.Namespace, options: dict[str, Any] | None = None):
     -------
     (SwarmParams, dict of options)
     """
-    from ..params import PARAM_FIELDS, SwarmParams
+    from ..params import PARAM_FIELDS, SwarmParams, unwrap_ros_params_file
     options = dict(options or {})
     values: dict[str, Any] = {}
     source = "command line"
     if getattr(args, "config", None):
         source = f"config file {args.config!r}"
         data = load_yaml(args.config)
+        ros = unwrap_ros_params_file(data)
+        if ros is not None:  # a ROS 2 params file (ros2_ws/.../config): run settings too
+            from dataclasses import fields as dc_fields
+            from swarm_ros.settings import RunSettings
+            data = {k: v for k, v in ros.items()
+                    if k in PARAM_FIELDS or k in options or k not in {f.name for f in dc_fields(RunSettings)}}
         for key, val in data.items():
             if key in options:
                 options[key] = val

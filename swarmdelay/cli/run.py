@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if opts["agents_per_node"] is None:
         opts["agents_per_node"] = params.n_agents
     from swarm_ros.layout import Layout
-    from swarm_ros.rosparams import RunSettings
+    from swarm_ros.settings import RunSettings
     try:
         settings = RunSettings(
             run_id=random.SystemRandom().randrange(1, 2**31),
