@@ -165,9 +165,14 @@ class MonitorNode(Node):
             self.rejected += 1
             self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
             return
-        t = step * self.params.dt
         self._crossings(new)
-        if step == self.params.n_steps:
+        self._finish_if_complete()
+
+    def _finish_if_complete(self) -> None:
+        """Topics source: done once every step's CoM and every snapshot have arrived
+        (the two topics arrive in no guaranteed order)."""
+        if (self.live.steps_done == self.params.n_steps + 1
+                and self.live.snapshots == self.params.n_steps // self.record_every + 1):
             self._finish(0)
 
     def _on_states(self, raw: bytes) -> None:
@@ -176,11 +181,13 @@ class MonitorNode(Node):
         try:
             ns, r, v = msgs.decode_states(raw)[:3]
             step = int(round(ns * 1e-9 / self.params.dt))
-            if step // self.record_every == self.live.snapshots:
+            if step % self.record_every == 0 and step // self.record_every == self.live.snapshots:
                 self.live.add_snapshot(step, r, v)
         except Exception as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected /swarm/states: {exc}", throttle_duration_sec=5.0)
+            return
+        self._finish_if_complete()
 
     # ---- analysis outputs ---------------------------------------------------------------
     def _crossings(self, new) -> None:
