@@ -295,3 +295,51 @@ def read_run(path: str | Path) -> RunRecord:
         if statuses:
             status = msgs.summary_from_key_values(statuses[0]["values"])
     return RunRecord(traj, bag.run_info, ct, cp, status, bag)
+
+
+def bag_info(path: str | Path) -> BagContents:
+    """Counts, times, topics and metadata of a bag, without keeping messages.
+
+    A finished bag is described from its summary section (no message is read); an
+    unfinished one is scanned (:func:`scan_bag` with ``keep=False``).
+    """
+    from mcap.reader import SeekingReader
+
+    path, fh = _open_checked(path)
+    try:
+        reader = SeekingReader(fh, validate_crcs=False)
+        summary = reader.get_summary()
+        header = reader.get_header()
+        metadata = {m.name: decode_metadata(m.metadata) for m in reader.iter_metadata()} if summary else {}
+    except Exception:  # no footer / summary: fall back to a scan
+        summary = None
+    finally:
+        fh.close()
+    if summary is None or summary.statistics is None:
+        return scan_bag(path, keep=False)
+    out = BagContents(path=path, profile=header.profile, library=header.library,
+                      size_bytes=path.stat().st_size, metadata=metadata,
+                      chunk_count=summary.statistics.chunk_count)
+    counts = summary.statistics.channel_message_counts
+    starts: dict[int, tuple[int, int]] = {}
+    for ci in summary.chunk_indexes:  # per-channel first/last times are not in the summary
+        for cid in ci.message_index_offsets:
+            lo, hi = starts.get(cid, (ci.message_start_time, ci.message_end_time))
+            starts[cid] = (min(lo, ci.message_start_time), max(hi, ci.message_end_time))
+    for cid, ch in sorted(summary.channels.items()):
+        sch = summary.schemas.get(ch.schema_id)
+        md = ch.metadata or {}
+        try:
+            qos = parse_qos_yaml(md.get("offered_qos_profiles", ""))
+        except (DataError, ValueError):
+            qos = []
+        lo, hi = starts.get(cid, (None, None))
+        out.topics.setdefault(ch.topic, TopicInfo(
+            ch.topic, sch.name if sch else "", ch.message_encoding, qos,
+            md.get("topic_type_hash", ""), int(counts.get(cid, 0)), lo, hi))
+    stats = summary.statistics
+    if stats.message_count:  # the exact overall span, from the statistics record
+        first = min(out.topics.values(), key=lambda t: t.first_ns if t.first_ns is not None else 1 << 62)
+        last = max(out.topics.values(), key=lambda t: t.last_ns if t.last_ns is not None else -1)
+        first.first_ns, last.last_ns = stats.message_start_time, stats.message_end_time
+    return out
