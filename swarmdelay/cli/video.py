@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
     common.check_writable(args.out, "output")
     opts = VideoOptions(fps=args.fps, speed=args.speed, start=args.start, end=args.end,
                         trail=args.trail, size=args.size)
+    from ._progress import CountProgress
     from .analyze import load_source
     traj, info = load_source(args.source)
     if info["truncated"]:
@@ -43,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from ..figures import title_of
     title = title_of(traj.params.to_dict() if traj.params is not None else None)
     result = render_video(traj, args.out, opts, title=title,
-                          progress=FrameProgress(enabled=not args.quiet))
+                          progress=CountProgress("video", "frame", enabled=not args.quiet))
     result.update({"command": "video", "source": args.source, "truncated": info["truncated"]})
     if args.json:
         common.emit_json(result)
@@ -51,28 +52,3 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {result['path']}: {result['frames']} frames, t = {result['t_start']:g} .. "
               f"{result['t_end']:g}, {result['size_bytes'] / 1e6:.1f} MB ({result['encoder']})")
     return 0
-
-
-class FrameProgress(common.Progress):
-    """``video  55.2%  frame 111/201  21 frames/s  ETA 4s`` on stderr, throttled."""
-
-    def __init__(self, enabled: bool = True):
-        super().__init__("video", enabled=enabled)
-
-    def __call__(self, done: int, total: int) -> None:
-        import sys
-        import time
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        final = done >= total
-        if (not final and now - self._last < self.interval) or (final and self._done):
-            return
-        self._done, self._last = final, now
-        elapsed = now - self.start
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else float("nan")
-        msg = (f"video {100.0 * done / max(total, 1):5.1f}%  frame {done}/{total}  "
-               f"{rate:.0f} frames/s  elapsed {elapsed:.1f}s  ETA {eta:.0f}s")
-        sys.stderr.write(("\r" + msg + ("\n" if final else "")) if self._tty else msg + "\n")
-        sys.stderr.flush()
