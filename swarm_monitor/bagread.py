@@ -12,6 +12,7 @@ used (``swarm_params``), they are put back on the step grid ``k * dt``
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -182,10 +183,11 @@ def scan_bag(path: str | Path, topics_wanted: Iterable[str] | None = None,
                 pass
             else:
                 handle(rec)
-    except (McapError, EOFError, ValueError, OSError) as exc:
+    except (McapError, EOFError, ValueError, OSError, struct.error) as exc:
         name = type(exc).__name__
-        offset_note = offset_note or ("the end of the file inside a record" if name == "EndOfFile"
-                                      else f"{name}: {exc}")
+        footer = False  # a footer without the closing magic is a cut file too
+        offset_note = offset_note or ("the end of the file inside a record"
+                                      if name in ("EndOfFile", "error") else f"{name}: {exc}")
     finally:
         fh.close()
     out.truncated = not footer

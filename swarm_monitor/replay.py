@@ -10,6 +10,13 @@ the offers agree), in order of log time (= the stamps), paced so that log time a
 otherwise (not recorded, or filtered out by ``topics``) a ``rosgraph_msgs/Clock`` with the
 current log time is published whenever that time advances, so nodes with ``use_sim_time``
 follow the replay either way.
+
+QoS: the recorded reliability, durability, deadline, lifespan and liveliness; the history is
+keep-last with depth at least :data:`REPLAY_DEPTH` (history does not affect compatibility,
+and rosbag2's player does not keep it either), so bursts at ``rate=0`` are not dropped.
+Reliable topics are not allowed to lose messages to a slow subscriber: every ``depth``
+messages the player waits (at most ``ACK_TIMEOUT`` s) for the acknowledgements, and before
+it exits for all of them, so ``rate=0`` means "as fast as the subscribers take them".
 """
 from __future__ import annotations
 
@@ -25,6 +32,11 @@ from .bag import DURATION_INFINITE, QosProfile
 from .bagread import BagContents
 
 CLOCK_TOPIC = contract.CLOCK[0]
+#: longest wait (s) for a slow reliable subscriber to acknowledge before publishing on
+ACK_TIMEOUT = 2.0
+#: keep-last depth of the replay publishers (at least): rosbag2's player, too, offers the
+#: recorded reliability/durability/deadline/liveliness but its own history
+REPLAY_DEPTH = 1000
 
 
 @dataclass(frozen=True)
@@ -71,8 +83,9 @@ class ReplayResult:
     unmatched: list[str] = field(default_factory=list)
 
 
-def rclpy_qos(p: QosProfile):
-    """A recorded :class:`QosProfile` -> ``rclpy.qos.QoSProfile``."""
+def rclpy_qos(p: QosProfile, min_depth: int = 1):
+    """A recorded :class:`QosProfile` -> ``rclpy.qos.QoSProfile`` (keep-last depth at least
+    ``min_depth``; history does not affect QoS compatibility)."""
     from rclpy.duration import Duration
     from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                            ReliabilityPolicy)
@@ -81,7 +94,7 @@ def rclpy_qos(p: QosProfile):
         return Duration() if tuple(d) == DURATION_INFINITE else Duration(seconds=d[0], nanoseconds=d[1])
 
     history = {"keep_all": HistoryPolicy.KEEP_ALL}.get(p.history, HistoryPolicy.KEEP_LAST)
-    depth = p.depth if p.history == "keep_last" and p.depth > 0 else 10
+    depth = max(p.depth if p.history == "keep_last" and p.depth > 0 else 10, min_depth)
     reliability = {"best_effort": ReliabilityPolicy.BEST_EFFORT}.get(p.reliability, ReliabilityPolicy.RELIABLE)
     durability = {"transient_local": DurabilityPolicy.TRANSIENT_LOCAL}.get(p.durability, DurabilityPolicy.VOLATILE)
     liveliness = {"manual_by_topic": LivelinessPolicy.MANUAL_BY_TOPIC}.get(p.liveliness, LivelinessPolicy.AUTOMATIC)
@@ -130,13 +143,35 @@ class BagPlayer:
         self.publishers = {}
         for topic in sorted(replayed):
             info = bag.topics[topic]
-            qos = rclpy_qos(info.qos[0] if info.qos else QosProfile())
+            qos = rclpy_qos(info.qos[0] if info.qos else QosProfile(), min_depth=REPLAY_DEPTH)
             self.publishers[topic] = node.create_publisher(message_class(info.type), topic, qos)
         self.synth_clock = CLOCK_TOPIC not in self.publishers
         if self.synth_clock:
             self.publishers[CLOCK_TOPIC] = node.create_publisher(
-                Clock, CLOCK_TOPIC, rclpy_qos(QosProfile(depth=10)))
+                Clock, CLOCK_TOPIC, rclpy_qos(QosProfile(), min_depth=REPLAY_DEPTH))
         self._clock_cls = Clock
+        # reliable keep-last publishers drop unacknowledged samples once ``depth`` newer ones
+        # are queued: wait for acknowledgements every ``depth`` messages (the subscribers'
+        # pace) instead of losing them; best-effort topics never wait
+        self._ack_every = {t: p.qos_profile.depth for t, p in self.publishers.items()
+                           if p.qos_profile.reliability.name == "RELIABLE"}
+        self._since_ack = {t: 0 for t in self._ack_every}
+
+    def _sent(self, topic: str) -> None:
+        every = self._ack_every.get(topic)
+        if every is None:
+            return
+        self._since_ack[topic] += 1
+        if self._since_ack[topic] >= every:
+            from rclpy.duration import Duration
+            self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            self._since_ack[topic] = 0
+
+    def drain(self, timeout: float = 5.0) -> bool:
+        """Wait until every reliable subscriber acknowledged everything (before exiting)."""
+        from rclpy.duration import Duration
+        return all(self.publishers[t].wait_for_all_acked(Duration(seconds=timeout))
+                   for t in self._ack_every)
 
     def wait_for_subscribers(self, timeout: float, should_stop: Callable[[], bool]) -> list[str]:
         """Wait until every replayed topic but /clock has a subscriber; the ones without."""
@@ -181,9 +216,11 @@ class BagPlayer:
                     break
                 if self.synth_clock and ns != last_clock:
                     self._publish_clock(ns)
+                    self._sent(CLOCK_TOPIC)
                     res.clock_published += 1
                     last_clock = ns
                 self.publishers[topic].publish(data)
+                self._sent(topic)
                 res.published[topic] += 1
                 if topic == CLOCK_TOPIC:
                     res.clock_published += 1
@@ -193,6 +230,8 @@ class BagPlayer:
             res.loops += 1
             if res.stopped or not self.opts.loop:
                 break
+        if not res.stopped:
+            self.drain()
         if progress is not None and not res.stopped:
             progress(len(msgs), len(msgs))
         res.wall_time = time.monotonic() - wall_start

@@ -114,6 +114,9 @@ def test_cli_simulate_bag_then_analyze_info_export(tmp_path, swarm_cmd):
     (["video", "{bag}", "{tmp}/o.gif", "--fps", "0"], "fps"),
     (["replay", "{bag}", "--rate", "-1"], "rate"),
     (["replay", "{bag}", "--topics", "/nope"], "not in the bag"),
+    (["replay", "{tmp}/notabag.txt"], "not an MCAP file"),
+    (["simulate", "--t-end", "1", "--bag", "{tmp}/nodir/x.mcap"], "does not exist"),
+    (["analyze", "{bag}", "--plots", "{tmp}/notabag.txt"], "not a directory"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, swarm_cmd, recorded, args, expect):
     (tmp_path / "notabag.txt").write_text("hello\n")

@@ -1,0 +1,173 @@
+"""swarm replay: a subscriber in its own rclpy Context receives the replayed messages with the
+recorded values, /clock advances and drives a use_sim_time node, the publishers offer the
+recorded QoS and type hash."""
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from bagutil import record_small
+from swarm_monitor import messages as M
+from swarm_monitor import topics
+from swarm_monitor.bagread import scan_bag
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope="module")
+def small_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "small.mcap"
+    record_small(path, n_agents=10, t_end=16.0, save_every=10)
+    return path
+
+
+class Listener:
+    """Raw subscriptions in a private Context, plus a use_sim_time node."""
+
+    def __init__(self, wanted):
+        import rclpy
+        from rclpy.parameter import Parameter
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from swarm_monitor.replay import message_class
+        self.rclpy = rclpy
+        self.ctx = rclpy.context.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node("replay_listener", context=self.ctx,
+                                      parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.got: dict[str, list[bytes]] = {t: [] for t, _ in wanted}
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        for topic, type_name in wanted:
+            cls = Clock if topic == topics.CLOCK[0] else message_class(type_name)
+            self.node.create_subscription(cls, topic, lambda d, t=topic: self.got[t].append(d),
+                                          qos, raw=True)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, done, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not done():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+def _start(swarm_cmd, lease, bag, *extra):
+    return subprocess.Popen([*swarm_cmd, "replay", str(bag), "--wait-subscribers", "30",
+                             "--json", "-q", *map(str, extra)], env=lease.env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_replay_delivers_the_recorded_values_and_clock(ros_domain, swarm_cmd, small_bag):
+    bag = scan_bag(small_bag)
+    wanted = list(topics.RECORDED)
+    lis = Listener(wanted)
+    proc = _start(swarm_cmd, ros_domain, small_bag, "--rate", "4")
+    try:
+        expect = {t: len(bag.messages.get(t, [])) for t, _ in wanted}
+        hashes = {}
+
+        def done():
+            for t, _ in wanted:
+                if t not in hashes:
+                    for info in lis.node.get_publishers_info_by_topic(t):
+                        hashes[t] = (str(info.topic_type_hash), info.qos_profile)
+            return proc.poll() is not None and all(len(lis.got[t]) >= n for t, n in expect.items())
+
+        lis.spin_until(done, 90)
+        lis.spin_until(lambda: False, 0.3)  # anything still in flight
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        res = json.loads(out)
+        assert res["topics_without_subscriber"] == []
+        for t, n in expect.items():
+            assert res["published"][t] == n
+            assert len(lis.got[t]) == n, f"{t}: got {len(lis.got[t])} of {n}"
+        # values: every received message decodes to the recorded one, in stamp order
+        rec_com = [M.decode_com(d) for _, _, d in sorted(bag.messages[topics.COM[0]], key=lambda m: m[0])]
+        got_com = [M.decode_com(d) for d in lis.got[topics.COM[0]]]
+        assert [c[0] for c in got_com] == [c[0] for c in rec_com]
+        for a, b in zip(got_com, rec_com):
+            assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2]) and a[3] == b[3]
+        rec_st = {M.decode_states(d)[0]: M.decode_states(d) for _, _, d in bag.messages[topics.STATES[0]]}
+        for d in lis.got[topics.STATES[0]]:
+            ns, pos, vel, ids = M.decode_states(d)
+            assert np.array_equal(pos, rec_st[ns][1]) and np.array_equal(vel, rec_st[ns][2])
+        status = M.decode_status(lis.got[topics.STATUS[0]][0])[1][0]
+        assert M.summary_from_key_values(status["values"])["state"] == \
+            M.summary_from_key_values(M.decode_status(bag.messages[topics.STATUS[0]][0][2])[1][0]["values"])["state"]
+        clock = [M.decode_clock(d) for d in lis.got[topics.CLOCK[0]]]
+        assert clock == sorted(clock) and clock[0] == 0 and clock[-1] == 16_000_000_000
+        # /clock drove the use_sim_time node
+        assert lis.node.get_clock().now().nanoseconds == 16_000_000_000
+        # publishers offered the recorded QoS and type hash
+        for t, _ in wanted:
+            type_hash, qos = hashes[t]
+            assert bag.topics[t].type_hash in type_hash
+            assert qos.reliability.name.lower() == bag.topics[t].qos[0].reliability
+            assert qos.durability.name.lower() == bag.topics[t].qos[0].durability
+        # paced: 16 s of stamps at rate 4 take about 4 s
+        assert 3.5 < res["wall_time_s"] < 15
+        # what a monitor fed by the replay computes equals the original run's: the CoM from
+        # the received swarm states, and the Poincare points from the received CoM series
+        from swarmdelay.analysis import velocity_section
+        com_by_ns = {c[0]: c[1] for c in rec_com}
+        for d in lis.got[topics.STATES[0]]:
+            ns, pos, _, _ = M.decode_states(d)
+            assert np.array_equal(pos.mean(axis=0), com_by_ns[ns])
+        status_summary = M.summary_from_key_values(status["values"])
+        t = np.array([c[0] for c in got_com]) * 1e-9
+        w = t >= t[0] + status_summary["transient"]
+        times, pts, _ = velocity_section(t[w], np.array([c[2] for c in got_com])[w])
+        recorded = sorted(M.decode_point(d) for _, _, d in bag.messages[topics.POINCARE[0]])
+        assert len(recorded) >= 1 and len(times) == len(recorded)
+        for tc, p, (ns, q) in zip(times, pts, recorded):
+            assert M.time_to_ns(tc) == ns and np.allclose(p, q[:2], rtol=0, atol=1e-15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        lis.close()
+
+
+def test_replay_of_some_topics_in_a_span_synthesizes_clock(ros_domain, swarm_cmd, small_bag):
+    lis = Listener([topics.CLOCK, topics.COM])
+    proc = _start(swarm_cmd, ros_domain, small_bag, "--rate", "0", "--topics", "/swarm/com",
+                  "--start", "1.0", "--end", "2.0")
+    try:
+        lis.spin_until(lambda: proc.poll() is not None and len(lis.got[topics.COM[0]]) >= 101, 90)
+        lis.spin_until(lambda: False, 0.3)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        res = json.loads(out)
+        assert res["published"] == {"/swarm/com": 101} and res["clock_published"] == 101
+        stamps = [M.decode_com(d)[0] for d in lis.got[topics.COM[0]]]
+        assert stamps[0] == 1_000_000_000 and stamps[-1] == 2_000_000_000 and len(stamps) == 101
+        clock = [M.decode_clock(d) for d in lis.got[topics.CLOCK[0]]]
+        assert clock and clock == sorted(clock) and clock[-1] == 2_000_000_000
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        lis.close()
+
+
+def test_replay_stops_cleanly_on_sigint(ros_domain, swarm_cmd, small_bag):
+    import signal
+    proc = subprocess.Popen([*swarm_cmd, "replay", str(small_bag), "--rate", "0.5", "--loop",
+                             "--json", "-q"], env=ros_domain.env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    res = json.loads(out)
+    assert res["stopped_by_signal"] is True and 0 < sum(res["published"].values())
