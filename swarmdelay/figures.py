@@ -64,15 +64,16 @@ def _senses(traj, ws: np.ndarray) -> np.ndarray:
 
 
 def fig_snapshots(traj, params=None, summary=None, transient: float | None = None, t0: float | None = None):
-    """Fig. 1: three snapshots at t0, t0 + 20, t0 + 40 (t0 defaults to 40 before the end,
-    or the window start if that is later)."""
+    """Fig. 1: three snapshots at t0, t0 + 20, t0 + 40 (t0 defaults to 40 before the end;
+    a run shorter than 40 time units gets three evenly spaced snapshots)."""
     plt = _plt()
     ws, _ = _window(traj, transient)
     senses = _senses(traj, ws)
     t = traj.t
     if t0 is None:
-        t0 = max(t[ws][0], t[-1] - 2 * SECTION_T)
-    idx = [int(np.argmin(np.abs(t - (t0 + k * SECTION_T)))) for k in range(3)]
+        t0 = max(t[0], t[-1] - 2 * SECTION_T)
+    gap = min(SECTION_T, 0.5 * (t[-1] - t0))
+    idx = [int(np.argmin(np.abs(t - (t0 + k * gap)))) for k in range(3)]
     snaps = traj.positions[idx]
     com = snaps.mean(axis=1)
     rel = snaps - com[:, None, :]
