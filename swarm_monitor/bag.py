@@ -74,6 +74,23 @@ class QosProfile:
         if not isinstance(self.depth, int) or self.depth < 0:
             raise ValueError(f"invalid QoS depth={self.depth!r}: must be an integer >= 0")
 
+    @classmethod
+    def from_rclpy(cls, qos) -> "QosProfile":
+        """From an ``rclpy.qos.QoSProfile`` (duck-typed: no rclpy import here), e.g. the
+        profile a node created its publisher with; unset durations become infinite."""
+        def dur(d) -> tuple[int, int]:
+            ns = int(getattr(d, "nanoseconds", 0))
+            return DURATION_INFINITE if ns <= 0 else divmod(ns, 1_000_000_000)
+
+        def name(policy) -> str:
+            return policy.name.lower()
+        return cls(history=name(qos.history), depth=int(qos.depth),
+                   reliability=name(qos.reliability), durability=name(qos.durability),
+                   deadline=dur(qos.deadline), lifespan=dur(qos.lifespan),
+                   liveliness=name(qos.liveliness),
+                   liveliness_lease_duration=dur(qos.liveliness_lease_duration),
+                   avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
+
     def yaml_lines(self) -> list[str]:
         def dur(name: str, d: tuple[int, int]) -> list[str]:
             return [f"{name}:", f"  sec: {int(d[0])}", f"  nsec: {int(d[1])}"]

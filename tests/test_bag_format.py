@@ -197,3 +197,37 @@ def test_rosidl_matches_the_rosbag2_dependency_walk():
     heads = [line for line in text.splitlines() if line.startswith("MSG: ")]
     # depth first: Pose's Point/Quaternion come before TwistWithCovariance
     assert heads.index("MSG: geometry_msgs/Point") < heads.index("MSG: geometry_msgs/TwistWithCovariance")
+
+
+def test_live_path_rclpy_bytes_through_the_writer_read_back(tmp_path):
+    """What the monitor node does: rclpy-serialized messages (raw subscription bytes) written
+    with their stamp as log time, QoS taken from the rclpy profile."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from swarm_monitor import messages as M
+    from swarm_monitor.bag import DURATION_INFINITE
+    from swarm_monitor.bagread import read_run
+    from swarm_monitor.recorder import SwarmRecorder
+    from swarmdelay.params import SwarmParams
+    params = SwarmParams(n_agents=6, t_end=1.0)
+    qos = QosProfile.from_rclpy(QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT))
+    assert (qos.history, qos.depth, qos.reliability, qos.deadline) == ("keep_last", 7, "best_effort", DURATION_INFINITE)
+    rng = np.random.default_rng(2)
+    r = rng.normal(size=(21, 6, 2))
+    v = rng.normal(size=(21, 6, 2))
+    with SwarmRecorder(tmp_path / "live.mcap", params, {"source": "test"},
+                       qos={topics.STATES[0]: qos}) as rec:
+        for k in range(101):
+            t = 0.01 * k
+            j = k // 5
+            data = serialize_message(M.com_odometry_msg(t, r[j].mean(0), v[j].mean(0), 0.1 * (k % 3)))
+            rec.bag.write(topics.COM[0], data, M.decode_stamp_ns(data))
+            if k % 5 == 0:
+                data = serialize_message(M.state_cloud_msg(t, r[j], v[j]))
+                rec.bag.write(topics.STATES[0], data, M.decode_stamp_ns(data))
+    run = read_run(tmp_path / "live.mcap")
+    tr = run.trajectory
+    assert np.array_equal(tr.positions, r) and np.array_equal(tr.velocities, v)
+    assert np.array_equal(tr.com_t, 0.01 * np.arange(101))
+    assert np.array_equal(tr.delayed_fraction, 0.1 * (np.arange(101) % 3))
+    assert run.bag.topics[topics.STATES[0]].qos == [qos]
