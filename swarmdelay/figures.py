@@ -188,8 +188,13 @@ def fig_poincare(traj, params=None, summary=None, transient: float | None = None
     _return_map(axes[2], s, "V_{{\\perp,{i}}}", "speed units")
     axes[2].set_title(f"(c) drift-immune section of V: its principal-\n"
                       f"axis part rises through the mean ({len(vt)} points)")
+    note = ""
+    if summary and summary.get("dynamics") in ("rest", "steady"):
+        rms = summary["metrics"].get("com_velocity_fluctuation", float("nan"))
+        note = (f"\nthe CoM is at rest (velocity fluctuation {rms:.1e}): these points are "
+                f"numerical noise around a fixed point, note the axis scales")
     fig.suptitle(f"Poincar\u00e9 map of the centre of mass, t = {ct[0]:.0f} .. {ct[-1]:.0f} "
-                 f"(a fixed point: periodic; a closed curve: torus)\n{title_of(params, summary)}")
+                 f"(a fixed point: periodic; a closed curve: torus)\n{title_of(params, summary)}{note}")
     return fig
 
 
