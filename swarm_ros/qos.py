@@ -33,3 +33,9 @@ PUBLISHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 #: subscribers (what nodes with use_sim_time create) accept too.
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+#: A subscriber that must not lose a message however fast the publisher goes (the
+#: monitor fed by ``swarm replay --rate 0``): a keep-last reader overwrites samples it has
+#: already acknowledged but not yet handed to the callback; keep-all makes it push back.
+RECEIVE_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

@@ -13,7 +13,7 @@ import importlib
 import sys
 
 #: subcommand modules, in the order ``swarm --help`` lists them
-SUBCOMMANDS = ("simulate", "run", "analyze", "info", "video", "replay")
+SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
     import rclpy
     from swarm_monitor.node import MonitorNode
-    from swarm_ros.qos import LOCKSTEP, PUBLISHED
+    from swarm_ros.qos import LOCKSTEP, PUBLISHED, RECEIVE_ALL
     from swarm_ros.runtime import drain, init_context, lean_node_options, make_executor
     recorder = None
     if opts["out"]:
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     interrupted = False
     try:
         progress = common.Progress("monitor", enabled=not args.quiet, unit_dt=params.dt)
-        node = MonitorNode(params, 0, record_every, record_every, recorder, PUBLISHED, PUBLISHED,
+        node = MonitorNode(params, 0, record_every, record_every, recorder, RECEIVE_ALL, PUBLISHED,
                            LOCKSTEP, source="topics", transient=opts["transient"],
                            progress=progress, **lean_node_options(ctx))
         ex = make_executor(ctx)
