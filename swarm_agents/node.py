@@ -128,15 +128,15 @@ class AgentGroupNode(Node):
     def _advance(self) -> None:
         if self._tables is None or self._delivery is None:
             return
-        (r_del, r_now), delivered = self._tables, self._delivery
+        (r_del, r_now, active), delivered = self._tables, self._delivery
         self._tables = self._delivery = None
         idx = self.stepper.indices
         if delivered[0] == "branches":
             attr, rep = agent_sums_from_branches(self._rs, idx, delivered[1], r_del, r_now,
-                                                 self.params.l_r, self.with_repulsion)
+                                                 self.params.l_r, self.with_repulsion, active)
         else:
             attr, rep = agent_sums_from_positions(self._rs, idx, delivered[1], r_now,
-                                                  self.params.l_r, self.with_repulsion)
+                                                  self.params.l_r, self.with_repulsion, active)
         self.stepper.absorb(self.stage, attr, rep)
         if self.stage + 1 < self.stepper.stages:
             self.stage += 1

@@ -59,7 +59,7 @@ def _write_outputs(args, node, params, layout, settings, interrupted: bool) -> N
             "steps_done": max(node.live.steps_done - 1, 0), "n_steps": params.n_steps,
             "interrupted": interrupted, "network_exit_code": node.exit_code,
             "layout": layout.describe(), "rejected_messages": node.rejected,
-            "crossings": len(node.live.crossing_times),
+            "crossings": len(node.live.crossing_times), "dropped_agents": node.dropped,
         })
         tmp = Path(args.summary + ".part")
         from swarmdelay.cli.common import to_jsonable

@@ -48,13 +48,21 @@ class LiveAnalysis:
 
     # ---- input -----------------------------------------------------------------------
     def add_state(self, step: int, positions: np.ndarray, velocities: np.ndarray,
-                  delayed_fraction: float) -> tuple[np.ndarray, np.ndarray, list]:
+                  delayed_fraction: float, active: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, list]:
         """Take the whole swarm at grid ``step`` (must be the next one).
 
+        ``active`` (N,) marks the agents still in the run; the centre of mass is theirs
+        (agents dropped from the run keep their last state in the snapshots).
         Returns (R, V, new crossings as [(t, V at t)]).
         """
-        com = positions.mean(axis=0)
-        comv = velocities.mean(axis=0)
+        if active is None or active.all():
+            com = positions.mean(axis=0)
+            comv = velocities.mean(axis=0)
+        else:
+            a = active.astype(bool)
+            com = positions[a].mean(axis=0)
+            comv = velocities[a].mean(axis=0)
         new = self.add_com(step, com, comv, delayed_fraction)
         if step % self.record_every == 0:
             self.add_snapshot(step, positions, velocities)

@@ -275,6 +275,23 @@ def encode_status(t: float, summary: Mapping[str, Any]) -> bytes:
     return bytes(w)
 
 
+def encode_event(t: float, text: str, values: Mapping[str, Any], level: int = DIAG_WARN) -> bytes:
+    """``diagnostic_msgs/msg/DiagnosticArray`` with one status announcing an event of the
+    run (e.g. agents dropped); ``values`` become JSON key/values."""
+    w = CdrWriter()
+    w.header(*stamp_parts(t), FRAME_ID)
+    w.u32(1)
+    w.u8(level)
+    w.string("swarm_event")
+    w.string(text)
+    w.string(STATUS_HARDWARE_ID)
+    w.u32(len(values))
+    for k, v in values.items():
+        w.string(str(k))
+        w.string(json.dumps(_plain(v)))
+    return bytes(w)
+
+
 # ---- rclpy message objects ---------------------------------------------------------
 
 def stamp_msg(t: float):

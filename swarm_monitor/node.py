@@ -75,7 +75,8 @@ class MonitorNode(Node):
         self.final_summary: dict | None = None
         self._next_status = STATUS_EVERY
         self._progress = progress
-        self._com_pending: dict[int, tuple] = {}
+        self.dropped: list[dict] | None = None   # agents dropped from the run, when
+        self._active = np.ones(params.n_agents, np.uint8)
         out = {}
         if source == "network":
             self.state_sub = self.create_subscription(UInt8MultiArray, STATE_TOPIC, self._on_state,
@@ -123,7 +124,7 @@ class MonitorNode(Node):
                 return
             if h.kind != wire.STATE or h.count != self.params.n_agents:
                 raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} with count {h.count} on {STATE_TOPIC}")
-            r, v, frac = wire.decode_state(data, h)
+            r, v, frac, active = wire.decode_state(data, h)
             step = h.step
             if step != self.live.steps_done:
                 raise wire.ProtocolError(f"state of step {step}, expected {self.live.steps_done}")
@@ -132,7 +133,9 @@ class MonitorNode(Node):
             self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
             return
         t = step * self.params.dt
-        com, comv, new = self.live.add_state(step, r, v, frac)
+        if not active.all() and (self.dropped is None or not np.array_equal(active, self._active)):
+            self._record_drop(step, t, active)
+        com, comv, new = self.live.add_state(step, r, v, frac, active)
         self._emit(topics.CLOCK[0], msgs.encode_clock(t), t) if self.recorder is not None else None
         self._emit(topics.COM[0], msgs.encode_com(t, com, comv, frac), t)
         if step % self.record_every == 0:
@@ -188,6 +191,16 @@ class MonitorNode(Node):
             self.get_logger().warning(f"rejected /swarm/states: {exc}", throttle_duration_sec=5.0)
             return
         self._finish_if_complete()
+
+    def _record_drop(self, step: int, t: float, active: np.ndarray) -> None:
+        """The network dropped agents (lost_agent_policy="drop"): say so on /swarm/status."""
+        newly = np.nonzero((self._active == 1) & (active == 0))[0]
+        self._active = active.copy()
+        self.dropped = (self.dropped or []) + [{"step": step, "t": t, "agents": newly.tolist()}]
+        text = f"agents {newly.tolist()} dropped from the run at step {step} (t={t:g})"
+        self.get_logger().warning(text)
+        self._emit(topics.STATUS[0], msgs.encode_event(t, text, {"dropped_agents": newly.tolist(),
+                                                                   "step": step}), t)
 
     # ---- analysis outputs ---------------------------------------------------------------
     def _crossings(self, new) -> None:

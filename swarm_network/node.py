@@ -68,6 +68,7 @@ class NetworkNode(Node):
         self.group_of = np.repeat(np.arange(layout.n_groups), layout.group_sizes())
         self.sizes = layout.group_sizes()
         self.active = set(range(layout.n_groups))   # groups still in the run
+        self.active_agents = np.ones(params.n_agents, np.uint8)
         self.lost: dict[int, int] = {}              # group -> step at which it was dropped
         self.r = np.array(initial.positions, dtype=float)
         self.v = np.array(initial.velocities, dtype=float)
@@ -203,11 +204,17 @@ class NetworkNode(Node):
         else:
             h = delivery_weights(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
         if s == 0:
-            frac = float(h.sum(axis=1).sum()) / (self.n * (self.n - 1))
+            if self.active_agents.all():
+                frac = float(h.sum(axis=1).sum()) / (self.n * (self.n - 1))
+            else:  # among the agents still in the run
+                a = self.active_agents.astype(bool)
+                na = int(a.sum())
+                frac = float(h[a][:, a].sum(axis=1).sum()) / max(na * (na - 1), 1)
             self.last_delayed_fraction = frac
             self._publish_state(step, frac)
         rid = self.settings.run_id
-        self.tables_pub.publish(wire.wrap_cdr(wire.encode_tables(rid, step, s, r_del, r_stage)))
+        self.tables_pub.publish(wire.wrap_cdr(wire.encode_tables(rid, step, s, r_del, r_stage,
+                                                                 self.active_agents)))
         for g in sorted(self.active):
             rows = self.layout.group_indices(g)
             lo, hi = rows[0], rows[-1] + 1
@@ -228,7 +235,7 @@ class NetworkNode(Node):
 
     def _publish_state(self, step: int, frac: float) -> None:
         self.state_pub.publish(wire.wrap_cdr(wire.encode_state(
-            self.settings.run_id, step, self.r, self.v, frac)))
+            self.settings.run_id, step, self.r, self.v, frac, self.active_agents)))
         ns = int(round(step * self.params.dt * 1e9))
         self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock)
@@ -282,6 +289,7 @@ class NetworkNode(Node):
             for g in missing:
                 self.active.discard(g)
                 self.lost[g] = self.step
+                self.active_agents[self.layout.group_indices(g)] = 0
             self.get_logger().error(what + "; dropping them and going on")
             self._wait_since = time.monotonic()
             self.try_advance()

@@ -40,11 +40,12 @@ class RunOutcome:
     interrupted: bool = False
     killed: list[str] = field(default_factory=list)
     wall_time: float = 0.0
+    signal_exit: int | None = None   # 143 when stopped by SIGTERM
 
     @property
     def exit_code(self) -> int:
         if self.interrupted:
-            return EXIT_INTERRUPTED
+            return self.signal_exit or EXIT_INTERRUPTED
         if self.network_code is None:
             return 1
         if self.network_code != 0:
@@ -102,19 +103,16 @@ class Launcher:
                 out.append(c)
         return out
 
-    def child(self, name: str) -> Child:
-        return next(c for c in self.children if c.name == name)
+    def child(self, name: str) -> Child | None:
+        return next((c for c in self.children if c.name == name), None)
 
     def wait(self, drain_timeout: float = 30.0) -> RunOutcome:
         """Until the network has ended and the others followed (or were stopped)."""
         net = self.child("network")
         try:
+            # a lost monitor or agent process is the network's to notice (its step timeout)
             while net.popen.poll() is None:
                 time.sleep(0.05)
-                if self.child("monitor").popen.poll() is not None and net.popen.poll() is None:
-                    # the monitor is gone before the network: the network will time out on
-                    # its ACKs; nothing else to do but wait for that
-                    pass
             net.returncode = net.popen.returncode
             deadline = time.monotonic() + drain_timeout
             while self.alive() and time.monotonic() < deadline:
@@ -154,7 +152,7 @@ class Launcher:
     def _outcome(self, interrupted: bool = False, killed=()) -> RunOutcome:
         self.alive()
         net = self.child("network")
-        return RunOutcome(network_code=net.returncode,
+        return RunOutcome(network_code=net.returncode if net else None,
                           codes={c.name: c.returncode for c in self.children},
                           interrupted=interrupted, killed=list(killed),
                           wall_time=time.monotonic() - self.started)

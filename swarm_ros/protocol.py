@@ -15,14 +15,17 @@ kind               direction               payload
 ``UP``             agent group -> network  (count, 4) x, y, vx, vy of the group's agents
                                            at (step, stage); stage 0 is the grid state
 ``TABLES``         network -> all groups   r(t - tau) (N, 2) and r(t) (N, 2) at the stage
-                                           time: the two versions of every sender
+                                           time: the two versions of every sender; then
+                                           N bytes: 1 = sender still delivered (0 once
+                                           dropped by ``lost_agent_policy="drop"``)
 ``DOWN_BITS``      network -> group        the branches h_ij (count, N) packed 8 per byte
                                            (sharp H: 1 = delivered delayed)
 ``DOWN_WEIGHTS``   network -> group        h_ij (count, N) float64 (smooth H)
 ``DOWN_POSITIONS`` network -> group        x_ij (count, N, 2): the delivered positions
                                            themselves
-``STATE``          network -> monitor      (N, 4) grid state at ``step``, then the
-                                           fraction of pairs delivered delayed
+``STATE``          network -> monitor      (N, 4) grid state at ``step``, the fraction of
+                                           pairs delivered delayed, then the N-byte mask
+                                           of agents still in the run
 ``ACK``            monitor -> network      none: the monitor has the states up to step
 ``STOP``           network -> all          none: the run is over (``stage`` = exit code)
 =================  ======================  ==============================================
@@ -79,9 +82,14 @@ def encode_up(run_id: int, step: int, stage: int, group: int, r: np.ndarray, v: 
     return _header(run_id, step, stage, group, UP, len(r)) + _f64(state)
 
 
+def _mask(active: np.ndarray | None, n: int) -> bytes:
+    return (np.ones(n, np.uint8) if active is None else np.asarray(active, dtype=np.uint8)).tobytes()
+
+
 def encode_tables(run_id: int, step: int, stage: int, r_delayed: np.ndarray,
-                  r_now: np.ndarray) -> bytes:
-    return _header(run_id, step, stage, -1, TABLES, len(r_now)) + _f64(r_delayed, r_now)
+                  r_now: np.ndarray, active: np.ndarray | None = None) -> bytes:
+    n = len(r_now)
+    return _header(run_id, step, stage, -1, TABLES, n) + _f64(r_delayed, r_now) + _mask(active, n)
 
 
 def encode_down(run_id: int, step: int, stage: int, group: int, h: np.ndarray, sharp: bool) -> bytes:
@@ -95,9 +103,10 @@ def encode_down_positions(run_id: int, step: int, stage: int, group: int, x: np.
     return _header(run_id, step, stage, group, DOWN_POSITIONS, x.shape[0]) + _f64(x)
 
 
-def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_fraction: float) -> bytes:
+def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_fraction: float,
+                 active: np.ndarray | None = None) -> bytes:
     return (_header(run_id, step, 0, -1, STATE, len(r))
-            + _f64(np.concatenate([r, v], axis=1), np.array([delayed_fraction])))
+            + _f64(np.concatenate([r, v], axis=1), np.array([delayed_fraction])) + _mask(active, len(r)))
 
 
 def encode_control(run_id: int, kind: int, step: int, stage: int = 0, group: int = -1) -> bytes:
@@ -142,13 +151,20 @@ def decode_up(data, h: Header) -> tuple[np.ndarray, np.ndarray]:
     return state[:, :2], state[:, 2:]
 
 
-def decode_tables(data, h: Header, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(r_delayed, r_now), each (N, 2), of a TABLES message."""
+def _decode_mask(raw: np.ndarray) -> np.ndarray:
+    if raw.size and raw.max() > 1:
+        raise ProtocolError("sender mask holds values other than 0 and 1")
+    return raw
+
+
+def decode_tables(data, h: Header, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r_delayed (N, 2), r_now (N, 2), active (N,) uint8) of a TABLES message."""
     if h.count != n:
         raise ProtocolError(f"TABLES for {h.count} senders, the run has {n}")
-    t = _payload(data, h, 32 * n).view("<f8")
+    raw = _payload(data, h, 33 * n)
+    t = raw[:32 * n].view("<f8")
     return (_finite(t[:2 * n].reshape(n, 2), "delayed positions"),
-            _finite(t[2 * n:].reshape(n, 2), "positions"))
+            _finite(t[2 * n:].reshape(n, 2), "positions"), _decode_mask(raw[32 * n:]))
 
 
 def decode_down(data, h: Header, n: int):
@@ -170,10 +186,12 @@ def decode_down(data, h: Header, n: int):
 
 
 def decode_state(data, h: Header):
-    """(r, v, delayed_fraction) of a STATE message."""
-    raw = _payload(data, h, 32 * h.count + 8).view("<f8")
-    state = _finite(raw[:4 * h.count].reshape(h.count, 4), "STATE")
-    return state[:, :2], state[:, 2:], float(raw[-1])
+    """(r, v, delayed_fraction, active mask) of a STATE message."""
+    n = h.count
+    raw = _payload(data, h, 33 * n + 8)
+    f = raw[:32 * n + 8].view("<f8")
+    state = _finite(f[:4 * n].reshape(n, 4), "STATE")
+    return state[:, :2], state[:, 2:], float(f[-1]), _decode_mask(raw[32 * n + 8:])
 
 
 # ---- the std_msgs/msg/UInt8MultiArray envelope ------------------------------------------

@@ -162,7 +162,8 @@ def delivered_positions(r_recv, recv_idx, r_now, r_delayed, eps, k):
 
 
 @njit(cache=True)
-def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repulsion, attr, rep):
+def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repulsion, active,
+                attr, rep):
     # the receiving agent's side: the same per-pair arithmetic, in the same order, as
     # _coupling_sums, from what the network delivered (branches h or positions x)
     n = r_now.shape[0]
@@ -175,7 +176,7 @@ def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repul
         px = 0.0
         py = 0.0
         for j in range(n):
-            if j == i:
+            if j == i or active[j] == 0:
                 continue
             xn = r_now[j, 0]
             yn = r_now[j, 1]
@@ -200,19 +201,25 @@ def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repul
         rep[g, 1] = py
 
 
-def agent_sums_from_branches(r_recv, recv_idx, h, r_delayed, r_now, l_r=1.0, with_repulsion=False):
+def _all(n: int, active) -> np.ndarray:
+    return np.ones(n, np.uint8) if active is None else np.ascontiguousarray(active, dtype=np.uint8)
+
+
+def agent_sums_from_branches(r_recv, recv_idx, h, r_delayed, r_now, l_r=1.0, with_repulsion=False,
+                             active=None):
     """(attr, rep) from branches h (G, N) and the two sender tables r(t - tau), r(t) (N, 2).
 
     Bit-for-bit equal to ``coupling_sums(...)[:2]`` when h is what the network computed.
+    Senders with ``active[j] == 0`` (dropped from the run) are not delivered: skipped.
     """
     g = r_recv.shape[0]
     attr, rep = np.empty((g, 2)), np.zeros((g, 2))
     _agent_sums(r_recv, recv_idx, h, r_delayed, np.empty((1, 1, 2)), r_now, False, float(l_r),
-                bool(with_repulsion), attr, rep)
+                bool(with_repulsion), _all(r_now.shape[0], active), attr, rep)
     return attr, rep
 
 
-def agent_sums_from_positions(r_recv, recv_idx, x, r_now, l_r=1.0, with_repulsion=False):
+def agent_sums_from_positions(r_recv, recv_idx, x, r_now, l_r=1.0, with_repulsion=False, active=None):
     """(attr, rep) from delivered positions x (G, N, 2) and current positions r(t) (N, 2).
 
     Bit-for-bit equal to ``coupling_sums(...)[:2]`` for the x the network delivered.
@@ -220,5 +227,5 @@ def agent_sums_from_positions(r_recv, recv_idx, x, r_now, l_r=1.0, with_repulsio
     g = r_recv.shape[0]
     attr, rep = np.empty((g, 2)), np.zeros((g, 2))
     _agent_sums(r_recv, recv_idx, np.empty((1, 1)), np.empty((1, 2)), x, r_now, True, float(l_r),
-                bool(with_repulsion), attr, rep)
+                bool(with_repulsion), _all(r_now.shape[0], active), attr, rep)
     return attr, rep

@@ -40,9 +40,11 @@ def test_down_round_trip(sharp):
     assert kind == "branches" and np.array_equal(hh, h)
     if sharp:  # 8 branches per byte
         assert len(data) == wire.HEADER_SIZE + (g * n + 7) // 8
-    tab = wire.encode_tables(5, 3, 0, r_del, r_now)
-    rd, rn = wire.decode_tables(tab, wire.decode_header(tab, 5), n)
-    assert np.array_equal(rd, r_del) and np.array_equal(rn, r_now)
+    active = np.ones(n, np.uint8)
+    active[3] = 0
+    tab = wire.encode_tables(5, 3, 0, r_del, r_now, active)
+    rd, rn, act = wire.decode_tables(tab, wire.decode_header(tab, 5), n)
+    assert np.array_equal(rd, r_del) and np.array_equal(rn, r_now) and np.array_equal(act, active)
 
 
 def test_positions_and_state_round_trip():
@@ -53,8 +55,8 @@ def test_positions_and_state_round_trip():
     assert kind == "positions" and np.array_equal(x2, x)
     r, v = rng.normal(size=(2, 5, 2))
     data = wire.encode_state(1, 40, r, v, 0.75)
-    r2, v2, f = wire.decode_state(data, wire.decode_header(data))
-    assert np.array_equal(r2, r) and np.array_equal(v2, v) and f == 0.75
+    r2, v2, f, act = wire.decode_state(data, wire.decode_header(data))
+    assert np.array_equal(r2, r) and np.array_equal(v2, v) and f == 0.75 and act.all()
 
 
 @pytest.mark.parametrize("mutate,fragment", [

@@ -110,8 +110,26 @@ def run(args: argparse.Namespace) -> int:
         stats_file = workdir / "network.json"
         launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
                             network_args=["--stats", str(stats_file)])
-        launcher.start()
-        outcome = launcher.wait()
+        import signal
+        got = {}
+
+        def on_term(signum, frame):  # SIGTERM: stop like Ctrl-C, exit 143
+            got["signal"] = signum
+            raise KeyboardInterrupt
+        previous = signal.signal(signal.SIGTERM, on_term)
+        import time as _time
+        run_started = _time.time()
+        try:
+            launcher.start()
+            outcome = launcher.wait()
+        except KeyboardInterrupt:  # arrived while starting
+            outcome = launcher.stop(interrupted=True)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        if outcome.interrupted and got.get("signal") == signal.SIGTERM:
+            outcome.signal_exit = 143
+        from swarm_ros.shm import clean_run_files
+        shm_removed = clean_run_files(lease.domain_id, run_started - 1.0)
         summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
         network = json.loads(stats_file.read_text()) if stats_file.exists() else {}
     finally:
@@ -124,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
               "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
+              "shm_files_removed": len(shm_removed),
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
     if "state" not in summary:
         result.setdefault("state", None)
