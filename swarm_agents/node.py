@@ -19,6 +19,7 @@ from swarmdelay.params import SwarmParams
 from swarmdelay.stepper import GroupStepper
 
 UP_TOPIC = "/swarm/net/up"
+HELLO_EVERY = 0.5
 TABLES_TOPIC = "/swarm/net/tables"
 
 
@@ -35,7 +36,7 @@ class AgentGroupNode(Node):
     group : group id (0..n_groups-1)
     indices : (G,) agent indices of this group
     positions, velocities : (G, 2) their state at t = 0
-    qos : QoS profile of the lockstep topics
+    qos : QoS profile of the UP publisher (subscriptions use ``swarm_ros.qos.LOCKSTEP_IN``)
     node_options : passed to ``rclpy.node.Node`` (context, lean options)
     """
 
@@ -57,10 +58,12 @@ class AgentGroupNode(Node):
         self.rejected = 0
         self._rs = None
         self.pub = self.create_publisher(UInt8MultiArray, UP_TOPIC, qos)
+        from swarm_ros.qos import LOCKSTEP_IN
         self.sub = self.create_subscription(UInt8MultiArray, down_topic(group), self._on_down,
-                                            qos, raw=True)
+                                            LOCKSTEP_IN, raw=True)
         self.tables_sub = self.create_subscription(UInt8MultiArray, TABLES_TOPIC, self._on_tables,
-                                                   qos, raw=True)
+                                                   LOCKSTEP_IN, raw=True)
+        self._hello_at = 0.0
         self._tables = None      # (step, stage, r_delayed, r_now) of the current stage
         self._delivery = None    # (step, stage, decoded delivery)
 
@@ -70,10 +73,20 @@ class AgentGroupNode(Node):
                 and self.tables_sub.get_publisher_count() >= 1)
 
     def try_start(self) -> bool:
-        """Publish the state at step 0 once both directions are matched."""
+        """Publish the state at step 0 once both directions are matched, and again every
+        ``HELLO_EVERY`` s until the first delivery: "matched" may mean some other
+        subscriber in the domain, not yet the network (which drops duplicates)."""
+        import time
+        now = time.monotonic()
         if not self.started and self.matched():
             self.started = True
+            self._hello_at = now
             self._publish_stage(0)
+        elif (self.started and self.step == 0 and self.stage == 0 and self._tables is None
+              and self._delivery is None and now - self._hello_at > HELLO_EVERY):
+            self._hello_at = now
+            self.pub.publish(wire.wrap_cdr(wire.encode_up(
+                self.settings.run_id, 0, 0, self.group, self.stepper.r, self.stepper.v)))
         return self.started
 
     def _publish_stage(self, s: int) -> None:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from swarm_ros.process import ParentWatch, read_configuration
-from swarm_ros.qos import LOCKSTEP, PUBLISHED, monitor_stream
+from swarm_ros.qos import LOCKSTEP, LOCKSTEP_IN, PUBLISHED
 from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
 
 from .node import MonitorNode
@@ -25,7 +25,7 @@ def body(args: argparse.Namespace, ctx) -> int:
             "nodes_per_process": layout.nodes_per_process, "record_every": settings.record_every,
             "delivery": settings.delivery, "run_id": settings.run_id})
     node = MonitorNode(params, settings.run_id, settings.record_every, args.pose_every, recorder,
-                       monitor_stream(settings.monitor_window) if args.source == "network" else PUBLISHED,
+                       LOCKSTEP_IN,
                        PUBLISHED, LOCKSTEP, source=args.source, transient=args.transient,
                        **lean_node_options(ctx))
     executor = make_executor(ctx)

@@ -86,15 +86,15 @@ class NetworkNode(Node):
         self.stepping_time = 0.0
         self._wait_since = time.monotonic()
         self._progress = progress
-        from swarm_ros.qos import gather
+        from swarm_ros.qos import LOCKSTEP_IN
         self.up_sub = self.create_subscription(UInt8MultiArray, UP_TOPIC, self._on_up,
-                                               gather(layout.n_groups), raw=True)
+                                               LOCKSTEP_IN, raw=True)
         self.down_pubs = [self.create_publisher(UInt8MultiArray, down_topic(g), qos_lockstep)
                           for g in range(layout.n_groups)]
         self.tables_pub = self.create_publisher(UInt8MultiArray, TABLES_TOPIC, qos_lockstep)
         self.state_pub = self.create_publisher(UInt8MultiArray, STATE_TOPIC, qos_monitor)
         self.ack_sub = self.create_subscription(UInt8MultiArray, ACK_TOPIC, self._on_ack,
-                                                qos_lockstep, raw=True)
+                                                LOCKSTEP_IN, raw=True)
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, qos_clock)
         self._clock = Clock()
 

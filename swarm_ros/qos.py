@@ -3,24 +3,22 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: Lockstep protocol topics: at most a few messages are ever outstanding per writer
-#: (one per stage), so a small reliable queue never drops.
+#: Lockstep protocol topics, publishers: only one message per writer is ever outstanding.
+#: Keep-last, so a writer never blocks on a reader that died without unmatching (a
+#: SIGKILLed agent stays matched until its liveliness lease runs out).
 LOCKSTEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
-def gather(n_writers: int) -> QoSProfile:
-    """The network's subscription to the stage states of ``n_writers`` agent groups.
+#: Lockstep protocol topics, subscriptions: the reader's history of a keyless topic is
+#: shared by *all* writers, and with keep-last a flood from a stray publisher in the
+#: domain overwrote the network's deliveries before the callback took them (the run
+#: stalled). Keep-all readers never drop a sample.
+LOCKSTEP_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=16,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
-    A keyless topic's KEEP_LAST depth bounds the reader's history across *all* writers,
-    so it must hold one message of every group at once (plus slack), or the hellos of a
-    one-node-per-agent swarm overwrite each other.
-    """
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(16, 2 * n_writers + 16),
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-
-
-#: Network -> monitor states: the network lets the monitor lag by at most
-#: ``monitor_window`` steps (flow control by ACK), so this depth never drops a state.
+#: Network -> monitor states (publisher): the network lets the monitor lag by at most
+#: ``monitor_window`` steps (flow control by ACK), so this depth never drops a state; the
+#: monitor subscribes with LOCKSTEP_IN.
 def monitor_stream(window: int) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(16, 2 * window + 16),
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

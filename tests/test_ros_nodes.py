@@ -62,7 +62,7 @@ def test_whole_graph_in_one_process_equals_simulator(ctx):
     from swarm_monitor.node import MonitorNode
     from swarm_network.node import NetworkNode
     from swarm_ros.layout import Layout
-    from swarm_ros.qos import CLOCK, LOCKSTEP, PUBLISHED, monitor_stream
+    from swarm_ros.qos import CLOCK, LOCKSTEP, LOCKSTEP_IN, PUBLISHED, monitor_stream
     from swarm_ros.runtime import lean_node_options, make_executor
     from swarm_ros.settings import RunSettings
     from swarmdelay import Simulator, SwarmParams, initial_state
@@ -74,7 +74,7 @@ def test_whole_graph_in_one_process_equals_simulator(ctx):
     init = initial_state(p)
     opts = lean_node_options(c)
     net = NetworkNode(p, st, lay, init, LOCKSTEP, monitor_stream(st.monitor_window), CLOCK, **opts)
-    mon = MonitorNode(p, 77, 1, 1, None, monitor_stream(st.monitor_window), PUBLISHED, LOCKSTEP, **opts)
+    mon = MonitorNode(p, 77, 1, 1, None, LOCKSTEP_IN, PUBLISHED, LOCKSTEP, **opts)
     agents = [AgentGroupNode(p, st, g, lay.group_indices(g), init.positions[lay.group_indices(g)],
                              init.velocities[lay.group_indices(g)], LOCKSTEP, **opts) for g in range(2)]
     ex = make_executor(c)

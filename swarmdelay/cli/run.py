@@ -138,6 +138,12 @@ def run(args: argparse.Namespace) -> int:
             f.unlink()
         workdir.rmdir()
     code = outcome.exit_code
+    dropped = {int(g) for g in network.get("dropped_groups", {})}
+    if code not in (0, 130, 143) and outcome.network_code == 0 and dropped:
+        # under lost_agent_policy=drop the lost agent processes' own exit codes are expected
+        lost = {f"agents{i}" for i, groups in enumerate(layout.processes()) if set(groups) <= dropped}
+        bad = [c for name, c in outcome.codes.items() if c not in (0, None) and name not in lost]
+        code = bad[0] if bad else 0
     result = {"command": "run", "success": code == 0, "exit_code": code,
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
               "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
