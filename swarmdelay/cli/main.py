@@ -16,14 +16,23 @@ import sys
 SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``swarm <command>: error: ...`` and status 2 (the
+    usage is one ``--help`` away; a bad flag should read like every other bad input)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="swarm",
         description="Swarms with range-dependent communication delay: simulate, emulate "
                     "over ROS 2, record, replay and analyse.")
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"swarmdelay {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                parser_class=_Parser)
     for name in SUBCOMMANDS:
         importlib.import_module(f"{__package__}.{name.replace('-', '_')}").register(sub)
     return parser
@@ -36,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         code = args.func(args)
     except SwarmError as exc:
-        print(f"swarm {args.command}: error: {exc}", file=sys.stderr)
+        print(f"swarm {args.command}: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"swarm {args.command}: interrupted", file=sys.stderr)

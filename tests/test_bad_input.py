@@ -1,0 +1,91 @@
+"""Bad input to every command: one clear line naming the value, exit 2, nothing written.
+
+``scripts/bad-input`` prints the same cases as a table (input, exit status, message).
+"""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+#: (id, argv after "swarm", fragment the one-line error must contain). In argv, "{d}" is
+#: a scratch directory; "{out}" a path inside it that must not exist afterwards.
+CASES = [
+    ("negative tau", ["simulate", "--tau", "-1", "--out", "{out}"], "tau=-1.0"),
+    ("NaN eps", ["simulate", "--eps", "nan", "--out", "{out}"], "eps=nan"),
+    ("N < 2", ["simulate", "--n-agents", "1"], "n_agents=1"),
+    ("tau not a whole number of steps", ["simulate", "--tau", "1.755"], "tau=1.755"),
+    ("dt = 0", ["simulate", "--dt", "0"], "dt=0.0"),
+    ("negative c_r", ["simulate", "--c-r", "-0.1"], "c_r=-0.1"),
+    ("per-agent kappa of the wrong length", ["simulate", "--n-agents", "3", "--kappa", "1,2"], "kappa"),
+    ("unknown integrator", ["simulate", "--integrator", "leapfrog"], "integrator='leapfrog'"),
+    ("wrong type on the command line", ["simulate", "--n-agents", "abc"], "'abc'"),
+    ("unknown config key", ["simulate", "{d}/unknown.yaml"], "unknown key 'epsilon'"),
+    ("wrong type in a config", ["simulate", "{d}/wrongtype.yaml"], "n_agents='many'"),
+    ("config that is not a mapping", ["simulate", "{d}/list.yaml"], "must be a mapping"),
+    ("config that is not YAML", ["simulate", "{d}/broken.yaml"], "not valid YAML"),
+    ("missing config file", ["simulate", "{d}/nope.yaml"], "nope.yaml"),
+    ("missing initial-condition file", ["simulate", "--initial", "file", "--init-file", "{d}/nope.npz"], "nope.npz"),
+    ("initial-condition file that is not .npz", ["simulate", "--initial", "file", "--init-file", "{d}/text.txt"], "not a readable .npz"),
+    ("initial condition of the wrong size", ["simulate", "--n-agents", "5", "--initial", "file", "--init-file", "{d}/small.npz"], "expected (5, 2)"),
+    ("output in a missing directory", ["simulate", "--out", "{d}/no/such/dir/x.npz"], "does not exist"),
+    ("output that is a directory", ["simulate", "--out", "{d}"], "is a directory"),
+    ("save_every = 0", ["simulate", "--save-every", "0", "--out", "{out}"], "save_every=0"),
+    ("run: negative tau", ["run", "--tau", "-1", "--out", "{out}"], "tau=-1.0"),
+    ("run: agents_per_node = 0", ["run", "--agents-per-node", "0"], "agents_per_node=0"),
+    ("run: negative step timeout", ["run", "--step-timeout", "-2"], "step_timeout=-2.0"),
+    ("run: record_every = 0", ["run", "--record-every", "0"], "record_every=0"),
+    ("run: unknown delivery", ["run", "--delivery", "smoke"], "'smoke'"),
+    ("run: unwritable bag path", ["run", "--out", "{d}/no/such/dir/r.mcap"], "does not exist"),
+    ("run: ROS params file with a bad value", ["run", "{d}/ros_bad.yaml"], "eps=-1.0"),
+    ("analyze: missing bag", ["analyze", "{d}/nope.mcap"], "nope.mcap"),
+    ("analyze: not an MCAP file", ["analyze", "{d}/text.mcap"], "neither an MCAP bag nor an .npz"),
+    ("analyze: empty file", ["analyze", "{d}/empty.mcap"], "empty.mcap"),
+    ("info: not an MCAP file", ["info", "{d}/text.mcap"], "not an MCAP"),
+    ("replay: not an MCAP file", ["replay", "{d}/text.mcap"], "not an MCAP"),
+    ("video: missing input", ["video", "{d}/nope.mcap", "{out}.gif"], "nope.mcap"),
+    ("monitor: parameters from a non-bag", ["monitor", "--params-from", "{d}/text.mcap"], "not an MCAP"),
+]
+
+
+def make_inputs(d: Path) -> None:
+    """The scratch files the cases refer to."""
+    import numpy as np
+    (d / "unknown.yaml").write_text("epsilon: 0.2\n")
+    (d / "wrongtype.yaml").write_text("n_agents: many\n")
+    (d / "list.yaml").write_text("- 1\n- 2\n")
+    (d / "broken.yaml").write_text("eps: [0.1\n")
+    (d / "text.txt").write_text("not numbers\n")
+    (d / "text.mcap").write_text("this is not a bag\n")
+    (d / "empty.mcap").write_bytes(b"")
+    np.savez(d / "small.npz", positions=np.zeros((3, 2)), velocities=np.zeros((3, 2)))
+    (d / "ros_bad.yaml").write_text("/**:\n  ros__parameters:\n    eps: -1.0\n")
+
+
+def run_case(swarm_cmd: list[str], argv: list[str], d: Path):
+    out = d / "out.npz"
+    args = [a.replace("{d}", str(d)).replace("{out}", str(out)) for a in argv]
+    proc = subprocess.run([*swarm_cmd, *args], capture_output=True, text=True, timeout=120,
+                          cwd=d)
+    written = [p.name for p in d.iterdir() if p.name.startswith("out")]
+    return proc, written
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bad")
+    make_inputs(d)
+    return d
+
+
+@pytest.mark.parametrize("case_id,argv,fragment", CASES, ids=[c[0] for c in CASES])
+def test_bad_input(swarm_cmd, scratch, case_id, argv, fragment):
+    proc, written = run_case(swarm_cmd, argv, scratch)
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert proc.returncode == 2, proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert fragment in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not written, f"half-written output: {written}"
+    assert proc.stdout == ""
