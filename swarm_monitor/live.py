@@ -25,7 +25,9 @@ from swarmdelay.analysis.poincare import locate_crossing
 class LiveAnalysis:
     """Accumulate a run of ``n_steps`` steps of size ``dt``.
 
-    Memory: 5 doubles per step for the CoM series, 4N doubles per recorded snapshot.
+    Memory: 5 doubles per step for the CoM series, 4N doubles per recorded snapshot,
+    allocated and touched up front (NaN-filled), so the resident size is set at the start
+    of a run and stays flat however long it goes.
     """
 
     def __init__(self, dt: float, n_agents: int, n_steps: int, record_every: int = 10):
@@ -34,12 +36,12 @@ class LiveAnalysis:
         self.n_steps = int(n_steps)
         self.record_every = int(record_every)
         size = self.n_steps + 1
-        self.com = np.empty((size, 2))
-        self.com_velocity = np.empty((size, 2))
-        self.delayed_fraction = np.empty(size)
+        self.com = np.full((size, 2), np.nan)
+        self.com_velocity = np.full((size, 2), np.nan)
+        self.delayed_fraction = np.full(size, np.nan)
         n_snap = self.n_steps // self.record_every + 1
-        self.positions = np.empty((n_snap, self.n, 2))
-        self.velocities = np.empty((n_snap, self.n, 2))
+        self.positions = np.full((n_snap, self.n, 2), np.nan)
+        self.velocities = np.full((n_snap, self.n, 2), np.nan)
         self.steps_done = 0      # CoM samples held (steps 0 .. steps_done - 1)
         self.snapshots = 0
         self.crossing_times: list[float] = []

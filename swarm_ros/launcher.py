@@ -66,19 +66,25 @@ class Launcher:
     """
 
     def __init__(self, params_file: Path, layout: Layout, env: dict, monitor_args: list[str],
-                 quiet: bool = False, stdout=None, network_args: list[str] | None = None):
+                 quiet: bool = False, stdout=None, network_args: list[str] | None = None,
+                 core_prefix: list[str] | None = None, agent_prefixes: list[list[str]] | None = None):
         self.params_file = Path(params_file)
         self.layout = layout
         self.env = env
         self.monitor_args = monitor_args
         self.network_args = list(network_args or [])
+        # argv prefixes, e.g. ["ip", "netns", "exec", "ns1"], to start the network and monitor
+        # (core) and agent process i (agent_prefixes[i % len]) elsewhere
+        self.core_prefix = list(core_prefix or [])
+        self.agent_prefixes = [list(p) for p in (agent_prefixes or [[]])]
         self.quiet = quiet
         self.stdout = stdout if stdout is not None else sys.stderr
         self.children: list[Child] = []
         self.started = 0.0
 
-    def _spawn(self, name: str, role: str, module: str, args: list[str]) -> Child:
-        cmd = [sys.executable, "-m", module, *args, "--ros-args", "--params-file",
+    def _spawn(self, name: str, role: str, module: str, args: list[str],
+               prefix: list[str] | None = None) -> Child:
+        cmd = [*(prefix or []), sys.executable, "-m", module, *args, "--ros-args", "--params-file",
                str(self.params_file), "--log-level", "warn"]
         popen = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL, stdout=self.stdout,
                                  stderr=None, start_new_session=True)
@@ -88,11 +94,12 @@ class Launcher:
 
     def start(self) -> None:
         self.started = time.monotonic()
-        self._spawn("monitor", "monitor", "swarm_monitor", self.monitor_args)
+        self._spawn("monitor", "monitor", "swarm_monitor", self.monitor_args, self.core_prefix)
         self._spawn("network", "network", "swarm_network",
-                    (["--quiet"] if self.quiet else []) + self.network_args)
+                    (["--quiet"] if self.quiet else []) + self.network_args, self.core_prefix)
         for i, groups in enumerate(self.layout.processes()):
-            self._spawn(f"agents{i}", "agents", "swarm_agents", ["--groups", ",".join(map(str, groups))])
+            self._spawn(f"agents{i}", "agents", "swarm_agents", ["--groups", ",".join(map(str, groups))],
+                        self.agent_prefixes[i % len(self.agent_prefixes)])
 
     def alive(self) -> list[Child]:
         out = []

@@ -16,6 +16,7 @@ OPTIONS = {
     "record_every": 10, "delivery": "branches", "step_timeout": 10.0, "startup_timeout": 60.0,
     "lost_agent_policy": "abort", "transient": None, "domain_id": None,
     "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
+    "core_netns": None, "agent_netns": None, "transport": None,
 }
 
 
@@ -57,6 +58,17 @@ def register(sub) -> None:
                    help="ROS_AUTOMATIC_DISCOVERY_RANGE of the children (default LOCALHOST)")
     g.add_argument("--static-peers", dest="static_peers", default=None, metavar="HOSTS",
                    help="ROS_STATIC_PEERS of the children (semicolon-separated addresses)")
+    g.add_argument("--transport", default=None, choices=("UDPv4", "SHM", "DEFAULT", "LARGE_DATA"),
+                   help="FASTDDS_BUILTIN_TRANSPORTS of the children (default: Fast DDS's, i.e. "
+                        "shared memory on one host plus UDP)")
+    h = p.add_argument_group("more than one host (see README)")
+    h.add_argument("--core-netns", dest="core_netns", default=None, metavar="NS",
+                   help="start the network node and the monitor in Linux network namespace NS")
+    h.add_argument("--agent-netns", dest="agent_netns", default=None, metavar="NS[,NS...]",
+                   help="start agent process i in the i-th (cyclically) of these namespaces")
+    h.add_argument("--write-params", dest="write_params", default=None, metavar="FILE",
+                   help="only write the run's ROS params file (with a fresh run id) and print "
+                        "the commands that start each process by hand, e.g. on other machines")
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -87,6 +99,9 @@ def run(args: argparse.Namespace) -> int:
     # build the initial condition here once, so a bad one fails before any process starts
     from ..initial import initial_state
     initial_state(params)
+    if args.write_params:
+        return _write_params_only(args.write_params, params, settings, layout, opts)
+    core_prefix, agent_prefixes = _netns_prefixes(opts)
 
     from swarm_ros.launcher import Launcher, child_env, describe_params
     from swarm_ros.rosparams import write_params_file
@@ -105,11 +120,14 @@ def run(args: argparse.Namespace) -> int:
         if opts["transient"] is not None:
             monitor_args += ["--transient", str(float(opts["transient"]))]
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])
+        if opts["transport"]:
+            env["FASTDDS_BUILTIN_TRANSPORTS"] = opts["transport"]
         common.log(f"run: {describe_params(params)}; {layout.describe()}; "
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
         stats_file = workdir / "network.json"
         launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
-                            network_args=["--stats", str(stats_file)])
+                            network_args=["--stats", str(stats_file)], core_prefix=core_prefix,
+                            agent_prefixes=agent_prefixes)
         import signal
         got = {}
 
@@ -167,3 +185,41 @@ def run(args: argparse.Namespace) -> int:
         print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"
               + (f"; bag finalized: {opts['out']}" if opts["out"] else ""), file=sys.stderr)
     return code
+
+
+def _netns_prefixes(opts) -> tuple[list[str], list[list[str]]]:
+    """argv prefixes that start processes inside Linux network namespaces."""
+    from ..errors import ConfigError
+    names = [n for n in (opts["agent_netns"] or "").split(",") if n.strip()]
+    if not (opts["core_netns"] or names):
+        return [], [[]]
+    import shutil
+    import subprocess
+    ip = shutil.which("ip")
+    if ip is None:
+        raise ConfigError("--core-netns/--agent-netns need the 'ip' command (iproute2)")
+    have = subprocess.run([ip, "netns", "list"], capture_output=True, text=True).stdout.split()
+    for ns in [opts["core_netns"], *names]:
+        if ns and ns not in have:
+            raise ConfigError(f"network namespace {ns!r} does not exist (ip netns add {ns})")
+    core = [ip, "netns", "exec", opts["core_netns"]] if opts["core_netns"] else []
+    agents = [[ip, "netns", "exec", ns] for ns in names] or [[]]
+    return core, agents
+
+
+def _write_params_only(path, params, settings, layout, opts) -> int:
+    """--write-params: the params file and the commands of a hand-started run."""
+    from swarm_ros.rosparams import write_params_file
+    common.check_writable(path, "--write-params")
+    write_params_file(path, params, settings)
+    py = "python -m"
+    lines = [f"# ROS params of this run written to {path} (run id {settings.run_id}).",
+             "# On every host: the same ROS_DOMAIN_ID, and discovery that reaches the others, e.g.",
+             "#   export ROS_DOMAIN_ID=42 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS='10.0.0.1;10.0.0.2'",
+             "# then start, in any order (the network waits for everyone):",
+             f"{py} swarm_monitor --out run.mcap --summary summary.json --ros-args --params-file {path}",
+             f"{py} swarm_network --ros-args --params-file {path}"]
+    for groups in layout.processes():
+        lines.append(f"{py} swarm_agents --groups {','.join(map(str, groups))} --ros-args --params-file {path}")
+    print("\n".join(lines))
+    return 0
