@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests_support import children_of, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -99,37 +100,15 @@ def test_bad_input_fails_before_starting_anything(swarm_cmd, args, fragment):
     assert time.monotonic() - t0 < 20
 
 
-def _children_of(pid: int) -> list[int]:
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                out.append(int(d.name))
-    return out
-
-
-def _wait_for(pred, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
 def test_ctrl_c_stops_every_child_and_finalizes_the_bag(swarm_cmd, tmp_path):
     bag = tmp_path / "long.mcap"
     proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "20", "--t-end", "100000",
                              "--out", str(bag), "--json"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for(lambda: len(_children_of(proc.pid)) >= 3, 30, "the run's children")
-        children = _children_of(proc.pid)
-        _wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
+        wait_for(lambda: len(children_of(proc.pid)) >= 3, 30, "the run's children")
+        children = children_of(proc.pid)
+        wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
@@ -150,9 +129,9 @@ def test_lost_agent_process_ends_the_run_naming_it(swarm_cmd, tmp_path):
                              "--t-end", "100000", "--step-timeout", "2", "--out", str(bag)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for(lambda: len(_children_of(proc.pid)) >= 3, 30, "the run's children")
-        _wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
-        agents = [c for c in _children_of(proc.pid)
+        wait_for(lambda: len(children_of(proc.pid)) >= 3, 30, "the run's children")
+        wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
+        agents = [c for c in children_of(proc.pid)
                   if "swarm_agents" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
         assert len(agents) == 3  # one process per node of 4 agents
         victim = next(c for c in agents if b"--groups\x001\x00" in Path(f"/proc/{c}/cmdline").read_bytes())

@@ -9,23 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests_support import children_of, wait_for
 
 from swarm_ros.shm import SHM_DIR, stale_segments
 
 pytestmark = pytest.mark.ros
-
-
-def _children_of(pid: int) -> list[int]:
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                out.append(int(d.name))
-    return out
 
 
 def _cmdline(pid: int) -> bytes:
@@ -33,15 +21,6 @@ def _cmdline(pid: int) -> bytes:
         return Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
         return b""
-
-
-def _wait_for(pred, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 class Run:
@@ -54,9 +33,9 @@ class Run:
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def wait_recording(self, n_children=3):
-        _wait_for(lambda: len(_children_of(self.proc.pid)) >= n_children, 60, "the run's children")
-        _wait_for(lambda: self.bag.exists() and self.bag.stat().st_size > 30000, 90, "recording")
-        self.children = _children_of(self.proc.pid)
+        wait_for(lambda: len(children_of(self.proc.pid)) >= n_children, 60, "the run's children")
+        wait_for(lambda: self.bag.exists() and self.bag.stat().st_size > 30000, 90, "recording")
+        self.children = children_of(self.proc.pid)
 
     def child(self, module: str, groups: str | None = None) -> int:
         for c in self.children:

@@ -29,3 +29,14 @@ def cmd_of(pid: int) -> str:
             name += ":" + argv[argv.index("--groups") + 1]
         return name
     return str(pid)
+
+
+def wait_for(pred, timeout: float, what: str) -> None:
+    """Poll ``pred`` every 0.1 s until true; AssertionError naming ``what`` after ``timeout``."""
+    import time
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
