@@ -6,9 +6,10 @@
 The live monitor node records the same way, or writes the raw bytes it received with
 ``recorder.bag.write(topic, data, stamp_ns)``.
 
-:func:`record_simulation` runs the in-process simulator and records it step by step, so a
-process killed mid-run leaves a readable (truncated) bag, and returns the same
-:class:`~swarmdelay.simulator.SimulationResult` as ``Simulator.run``.
+:func:`record_simulation` runs the in-process simulator and records it step by step, through
+the monitor's own live analysis, so a process killed mid-run leaves a readable (truncated)
+bag, and returns the same :class:`~swarmdelay.simulator.SimulationResult` as
+``Simulator.run``.
 """
 from __future__ import annotations
 
@@ -24,6 +25,12 @@ from swarmdelay.simulator import ProgressFn, SimulationResult, Simulator
 from . import messages as msgs
 from . import topics
 from .bag import DEFAULT_QOS, BagWriter, QosProfile
+
+#: /swarm/poses every this many steps, and /swarm/status every this many time units: the
+#: monitor node's defaults (swarm_monitor.node / __main__), so simulator and emulation bags
+#: hold the same messages
+POSE_EVERY = 50
+STATUS_EVERY = 50.0
 
 
 class SwarmRecorder:
@@ -62,11 +69,13 @@ class SwarmRecorder:
         self.bag.write(topics.CLOCK[0], msgs.encode_clock(t), ns)
         self.bag.write(topics.COM[0], msgs.encode_com(t, com, com_velocity, delayed_fraction), ns)
 
-    def states(self, t: float, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """``/swarm/states`` and ``/swarm/poses`` of the whole swarm (N, 2) at ``t``."""
+    def states(self, t: float, positions: np.ndarray, velocities: np.ndarray,
+               poses: bool = True) -> None:
+        """``/swarm/states`` (and ``/swarm/poses``) of the whole swarm (N, 2) at ``t``."""
         ns = msgs.time_to_ns(t)
         self.bag.write(topics.STATES[0], msgs.encode_states(t, positions, velocities), ns)
-        self.bag.write(topics.POSES[0], msgs.encode_poses(t, positions, velocities), ns)
+        if poses:
+            self.bag.write(topics.POSES[0], msgs.encode_poses(t, positions, velocities), ns)
 
     def crossing(self, t: float, point: np.ndarray) -> None:
         """``/swarm/poincare``: the CoM velocity (2,) at a section crossing at time ``t``."""
@@ -75,18 +84,6 @@ class SwarmRecorder:
     def status(self, t: float, summary: Mapping[str, Any]) -> None:
         """``/swarm/status``: an ``analyze_run`` summary at time ``t``."""
         self.bag.write(topics.STATUS[0], msgs.encode_status(t, summary), msgs.time_to_ns(t))
-
-    def analysis(self, summary: Mapping[str, Any], com_t: np.ndarray,
-                 com_velocity: np.ndarray) -> None:
-        """Crossings of the drift-immune velocity section in the summary's window, then
-        the status, stamped at the end of the run."""
-        from swarmdelay.analysis import velocity_section
-        com_t = np.asarray(com_t)
-        w = com_t >= com_t[0] + summary["transient"]
-        times, pts, _ = velocity_section(com_t[w], np.asarray(com_velocity)[w])
-        for tc, p in zip(times, pts):
-            self.crossing(float(tc), p)
-        self.status(float(com_t[-1]), summary)
 
     def finish(self) -> None:
         self.bag.finish()
@@ -100,58 +97,73 @@ class SwarmRecorder:
 
 def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int = 1,
                       n_steps: int | None = None, progress: ProgressFn | None = None,
-                      progress_every: int = 1000) -> SimulationResult:
-    """Run ``sim`` like :meth:`Simulator.run`, recording every step as it goes.
+                      progress_every: int = 1000, pose_every: int = POSE_EVERY) -> SimulationResult:
+    """Run ``sim`` like :meth:`Simulator.run`, recording every step as the monitor node does.
 
-    The CoM (``/swarm/com``, ``/clock``) is written every step, once its delayed fraction
-    is known (after the next step); the swarm (``/swarm/states``, ``/swarm/poses``) every
-    ``save_every`` steps. The returned arrays equal those of ``Simulator.run`` with the
-    same arguments (a test checks this).
+    Each step is handed, once its delayed fraction is known (after the next step), to the
+    monitor's own :class:`~swarm_monitor.live.LiveAnalysis`, and recorded as the monitor
+    records a ``swarm run``: ``/clock`` and ``/swarm/com`` every step, ``/swarm/states``
+    every ``save_every`` steps, ``/swarm/poses`` every ``pose_every`` (rounded down to a
+    multiple of ``save_every``), each live Poincaré crossing on ``/swarm/poincare``, and
+    the live summary on ``/swarm/status`` every ``STATUS_EVERY`` time units. So a bag of
+    ``swarm simulate`` and one of ``swarm run`` hold the same topics at the same stamps.
+    The caller records the final summary (:meth:`SwarmRecorder.status`).
+
+    The returned arrays equal those of ``Simulator.run`` with the same arguments (a test
+    checks this); ``result.extra["live"]`` is the LiveAnalysis.
     """
+    from .live import LiveAnalysis
     p = sim.params
     n_steps = p.n_steps if n_steps is None else int(n_steps)
     if save_every < 1:
         raise ValueError(f"save_every={save_every}: must be >= 1")
+    if sim.step_index != 0:
+        raise ValueError("record_simulation records a run from step 0 (the bag's stamps are step * dt)")
+    pose_every = max(save_every, pose_every - pose_every % save_every)
     n = p.n_agents
-    n_save = n_steps // save_every + 1
-    t0 = sim.step_index * p.dt
-    com_t = t0 + p.dt * np.arange(n_steps + 1)
-    t_save = t0 + p.dt * save_every * np.arange(n_save)
-    pos = np.empty((n_save, n, 2))
-    vel = np.empty((n_save, n, 2))
-    com = np.empty((n_steps + 1, 2))
-    comv = np.empty((n_steps + 1, 2))
-    frac = np.empty(n_steps + 1)
-    pos[0], vel[0] = sim.agents.r, sim.agents.v
-    com[0], comv[0] = sim.agents.r.mean(axis=0), sim.agents.v.mean(axis=0)
-    recorder.states(t_save[0], pos[0], vel[0])
+    live = LiveAnalysis(p.dt, n, n_steps, save_every)
+    next_status = [STATUS_EVERY]
+
+    def emit(step: int, r: np.ndarray, v: np.ndarray, frac: float) -> None:
+        t = step * p.dt
+        com, comv, new = live.add_state(step, r, v, frac)
+        recorder.step(t, com, comv, frac)
+        if step % save_every == 0:
+            recorder.states(t, r, v, poses=step % pose_every == 0)
+        for tc, val in new:
+            recorder.crossing(tc, val)
+        if t + 1e-9 >= next_status[0]:  # the monitor's status cadence
+            next_status[0] += STATUS_EVERY
+            try:
+                recorder.status(t, live.summary())
+            except ValueError:
+                pass
+
     success, message = True, "completed"
     start = time.perf_counter()
+    prev_r, prev_v = sim.agents.r.copy(), sim.agents.v.copy()
     k = 0
     for k in range(1, n_steps + 1):
-        frac[k - 1] = sim.step()
-        recorder.step(com_t[k - 1], com[k - 1], comv[k - 1], frac[k - 1])
+        frac = sim.step()
+        emit(k - 1, prev_r, prev_v, frac)
         r, v = sim.agents.r, sim.agents.v
-        com[k] = r.mean(axis=0)
-        comv[k] = v.mean(axis=0)
-        if k % save_every == 0:
-            j = k // save_every
-            pos[j], vel[j] = r, v
-            recorder.states(t_save[j], r, v)
         if progress is not None and k % progress_every == 0:
             progress(k, n_steps)
-        if not np.isfinite(com[k]).all():
-            success, message = False, f"state became non-finite at step {k} (t={t0 + k * p.dt:g})"
+        if not np.isfinite(r.mean(axis=0)).all():
+            success, message = False, f"state became non-finite at step {k} (t={k * p.dt:g})"
             break
+        prev_r, prev_v = r.copy(), v.copy()
     wall = time.perf_counter() - start
     last = k if success else k - 1
-    if success:
-        frac[last] = frac[last - 1] if last >= 1 else np.nan
-        recorder.step(com_t[last], com[last], comv[last], frac[last])
-    n_kept = last // save_every + 1
+    if success:  # the final state starts no step: repeat the last fraction, like the simulator
+        emit(last, prev_r, prev_v, live.delayed_fraction[last - 1] if last >= 1 else np.nan)
+    for tc, val in live.finalize():
+        recorder.crossing(tc, val)
     if progress is not None:
         progress(last, n_steps)
+    a = live.arrays()
     return SimulationResult(
-        params=p, t=t_save[:n_kept], positions=pos[:n_kept], velocities=vel[:n_kept],
-        com_t=com_t[:last + 1], com=com[:last + 1], com_velocity=comv[:last + 1],
-        delayed_fraction=frac[:last + 1], wall_time=wall, success=success, message=message)
+        params=p, t=a["t"], positions=a["positions"], velocities=a["velocities"],
+        com_t=a["com_t"], com=a["com"], com_velocity=a["com_velocity"],
+        delayed_fraction=a["delayed_fraction"], wall_time=wall, success=success,
+        message=message, extra={"live": live})

@@ -13,10 +13,10 @@ follow the replay either way.
 
 QoS: the recorded reliability, durability, deadline, lifespan and liveliness; the history is
 keep-last with depth at least :data:`REPLAY_DEPTH` (history does not affect compatibility,
-and rosbag2's player does not keep it either), so bursts at ``rate=0`` are not dropped.
-Reliable topics are not allowed to lose messages to a slow subscriber: every ``depth``
-messages the player waits (at most ``ACK_TIMEOUT`` s) for the acknowledgements, and before
-it exits for all of them, so ``rate=0`` means "as fast as the subscribers take them".
+and rosbag2's player does not keep it either), so the publisher side never drops a burst;
+before exiting the player waits until reliable subscribers acknowledged everything. A
+subscriber whose own keep-last queue is shorter than a burst can still drop messages at
+``rate=0`` (as with ``ros2 bag play``): pace the replay for such subscribers.
 """
 from __future__ import annotations
 
@@ -32,8 +32,6 @@ from .bag import DURATION_INFINITE, QosProfile
 from .bagread import BagContents
 
 CLOCK_TOPIC = contract.CLOCK[0]
-#: longest wait (s) for a slow reliable subscriber to acknowledge before publishing on
-ACK_TIMEOUT = 2.0
 #: keep-last depth of the replay publishers (at least): rosbag2's player, too, offers the
 #: recorded reliability/durability/deadline/liveliness but its own history
 REPLAY_DEPTH = 1000
@@ -115,7 +113,9 @@ def message_class(type_name: str):
 
 
 def select_messages(bag: BagContents, opts: ReplayOptions) -> list[tuple[int, str, bytes]]:
-    """(log time ns, topic, bytes) of the messages to replay, in log-time order (stable)."""
+    """(log time ns, topic, bytes) of the messages to replay, in log-time order; messages of
+    equal stamps in channel order (the swarm's recorder registers ``/clock`` and
+    ``/swarm/states`` before ``/swarm/com``), then in file order."""
     wanted = set(bag.topics) if opts.topics is None else set(opts.topics)
     unknown = sorted(wanted - set(bag.topics))
     if unknown:
@@ -128,7 +128,8 @@ def select_messages(bag: BagContents, opts: ReplayOptions) -> list[tuple[int, st
         for log_ns, _, data in bag.messages.get(topic, []):
             if (lo is None or log_ns >= lo) and (hi is None or log_ns <= hi):
                 out.append((log_ns, topic, data))
-    out.sort(key=lambda m: m[0])
+    rank = {t: i for i, t in enumerate(bag.topics)}
+    out.sort(key=lambda m: (m[0], rank[m[1]]))  # stable: file order within a topic
     return out
 
 
@@ -150,28 +151,14 @@ class BagPlayer:
             self.publishers[CLOCK_TOPIC] = node.create_publisher(
                 Clock, CLOCK_TOPIC, rclpy_qos(QosProfile(), min_depth=REPLAY_DEPTH))
         self._clock_cls = Clock
-        # reliable keep-last publishers drop unacknowledged samples once ``depth`` newer ones
-        # are queued: wait for acknowledgements every ``depth`` messages (the subscribers'
-        # pace) instead of losing them; best-effort topics never wait
-        self._ack_every = {t: p.qos_profile.depth for t, p in self.publishers.items()
-                           if p.qos_profile.reliability.name == "RELIABLE"}
-        self._since_ack = {t: 0 for t in self._ack_every}
-
-    def _sent(self, topic: str) -> None:
-        every = self._ack_every.get(topic)
-        if every is None:
-            return
-        self._since_ack[topic] += 1
-        if self._since_ack[topic] >= every:
-            from rclpy.duration import Duration
-            self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
-            self._since_ack[topic] = 0
+        self._reliable = [t for t, p in self.publishers.items()
+                          if p.qos_profile.reliability.name == "RELIABLE"]
 
     def drain(self, timeout: float = 5.0) -> bool:
         """Wait until every reliable subscriber acknowledged everything (before exiting)."""
         from rclpy.duration import Duration
         return all(self.publishers[t].wait_for_all_acked(Duration(seconds=timeout))
-                   for t in self._ack_every)
+                   for t in self._reliable)
 
     def wait_for_subscribers(self, timeout: float, should_stop: Callable[[], bool]) -> list[str]:
         """Wait until every replayed topic but /clock has a subscriber; the ones without."""
@@ -216,11 +203,9 @@ class BagPlayer:
                     break
                 if self.synth_clock and ns != last_clock:
                     self._publish_clock(ns)
-                    self._sent(CLOCK_TOPIC)
                     res.clock_published += 1
                     last_clock = ns
                 self.publishers[topic].publish(data)
-                self._sent(topic)
                 res.published[topic] += 1
                 if topic == CLOCK_TOPIC:
                     res.clock_published += 1

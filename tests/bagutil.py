@@ -21,7 +21,7 @@ def record_small(path: Path, save_every: int = SAVE_EVERY, **overrides):
                        chunk_size=64 * 1024) as rec:
         result = record_simulation(Simulator(params), rec, save_every=save_every)
         summary = summarize(result)
-        rec.analysis(summary, result.com_t, result.com_velocity)
+        rec.status(float(result.com_t[-1]), summary)
     return params, result, summary
 
 
@@ -36,3 +36,14 @@ def canonical(obj) -> str:
             return "NaN"
         return o
     return json.dumps(fix(obj), sort_keys=True)
+
+
+def offline_crossings(com_t, com_velocity):
+    """The monitor's live section computed offline: V_y = 0 rising with V_x > 0.
+    Returns (times (M,), V at the crossings (M, 2))."""
+    import numpy as np
+    from swarmdelay.analysis import crossings
+    v = np.asarray(com_velocity)
+    times, vals = crossings(np.asarray(com_t), v[:, 1], 0.0, others=v, direction=1)
+    keep = vals[:, 0] > 0.0
+    return times[keep], vals[keep]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
-from bagutil import SAVE_EVERY, record_small
+from bagutil import SAVE_EVERY, offline_crossings, record_small
 from swarm_monitor import topics
 from swarm_monitor.bag import BagWriter, QosProfile, parse_qos_yaml, qos_yaml
 
@@ -169,9 +169,22 @@ def test_every_message_decodes_independently_to_the_written_values(recorded):
             assert kv["com_f1"] == summary["metrics"]["com_f1"]
     n_steps = params.n_steps
     assert counts[topics.COM[0]] == counts[topics.CLOCK[0]] == n_steps + 1
-    assert counts[topics.STATES[0]] == counts[topics.POSES[0]] == n_steps // SAVE_EVERY + 1
-    assert counts[topics.POINCARE[0]] == summary["metrics"]["section_points"]
-    assert counts[topics.STATUS[0]] == 1
+    assert counts[topics.STATES[0]] == n_steps // SAVE_EVERY + 1
+    assert counts[topics.POSES[0]] == n_steps // 50 + 1  # the monitor's pose cadence
+    times, points = offline_crossings(result.com_t, result.com_velocity)
+    assert len(times) >= 3 and counts[topics.POINCARE[0]] == len(times)
+    # one live status every 50 time units, then the final one
+    assert counts[topics.STATUS[0]] == int(params.t_end // 50) + 1
+
+
+def test_poincare_points_are_the_monitors_live_section(recorded):
+    path, params, result, _ = recorded
+    times, points = offline_crossings(result.com_t, result.com_velocity)
+    got = sorted((m.log_time, msg.point.x, msg.point.y) for _, ch, m, msg in
+                 _reader(path).iter_decoded_messages(topics=[topics.POINCARE[0]]))
+    from swarm_monitor.messages import time_to_ns
+    assert [g[0] for g in got] == [time_to_ns(t) for t in times]
+    assert np.allclose([g[1:] for g in got], points, rtol=0, atol=1e-14)
 
 
 def test_finish_twice_and_writing_after_finish(tmp_path):

@@ -115,21 +115,18 @@ def test_replay_delivers_the_recorded_values_and_clock(ros_domain, swarm_cmd, sm
             assert qos.durability.name.lower() == bag.topics[t].qos[0].durability
         # paced: 16 s of stamps at rate 4 take about 4 s
         assert 3.5 < res["wall_time_s"] < 15
-        # what a monitor fed by the replay computes equals the original run's: the CoM from
-        # the received swarm states, and the Poincare points from the received CoM series
-        from swarmdelay.analysis import velocity_section
-        com_by_ns = {c[0]: c[1] for c in rec_com}
-        for d in lis.got[topics.STATES[0]]:
-            ns, pos, _, _ = M.decode_states(d)
-            assert np.array_equal(pos.mean(axis=0), com_by_ns[ns])
-        status_summary = M.summary_from_key_values(status["values"])
-        t = np.array([c[0] for c in got_com]) * 1e-9
-        w = t >= t[0] + status_summary["transient"]
-        times, pts, _ = velocity_section(t[w], np.array([c[2] for c in got_com])[w])
+        # what a monitor fed by the replay computes (its LiveAnalysis, fed the received
+        # CoM series) equals the original run's CoM and Poincare points
+        from swarm_monitor.live import LiveAnalysis
+        params = scan_bag(small_bag).params
+        live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, 10)
+        for ns, R, V, frac in got_com:
+            live.add_com(int(round(ns * 1e-9 / params.dt)), R, V, frac)
+        live.finalize()
         recorded = sorted(M.decode_point(d) for _, _, d in bag.messages[topics.POINCARE[0]])
-        assert len(recorded) >= 1 and len(times) == len(recorded)
-        for tc, p, (ns, q) in zip(times, pts, recorded):
-            assert M.time_to_ns(tc) == ns and np.allclose(p, q[:2], rtol=0, atol=1e-15)
+        assert len(recorded) >= 1 and len(live.crossing_times) == len(recorded)
+        for tc, p, (ns, q) in zip(live.crossing_times, live.crossing_points, recorded):
+            assert M.time_to_ns(tc) == ns and np.array_equal(p, q[:2])
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -171,3 +168,58 @@ def test_replay_stops_cleanly_on_sigint(ros_domain, swarm_cmd, small_bag):
     assert proc.returncode == 0, err
     res = json.loads(out)
     assert res["stopped_by_signal"] is True and 0 < sum(res["published"].values())
+
+
+def test_monitor_node_fed_by_replay_computes_the_original_run(ros_domain, swarm_cmd, small_bag):
+    """The emulation's monitor node (topics source, as `swarm monitor` runs it) fed by
+    `swarm replay`: same centre of mass and Poincare points as the recorded run."""
+    import rclpy
+    from swarm_monitor.bagread import read_run
+    node_mod = pytest.importorskip("swarm_monitor.node")
+    from swarm_ros.qos import LOCKSTEP, PUBLISHED
+    rec = read_run(small_bag)
+    params = rec.params
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = node_mod.MonitorNode(params, 0, rec.run_info["record_every"], 50, None, PUBLISHED,
+                                PUBLISHED, LOCKSTEP, source="topics", context=ctx)
+    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    # paced: the monitor subscribes keep-last 10, so a burst faster than its callbacks
+    # would overwrite samples in its own reader queue (no publisher can prevent that)
+    proc = _start(swarm_cmd, ros_domain, small_bag, "--rate", "2", "--topics", "/swarm/com",
+                  "/swarm/states")
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not node.finished:
+            executor.spin_once(timeout_sec=0.05)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        assert node.finished and node.rejected == 0, (node.live.steps_done, node.rejected, out)
+        tr = rec.trajectory
+        n = len(tr.com_t)
+        assert node.live.steps_done == n
+        assert np.array_equal(node.live.com[:n], tr.com)
+        assert np.array_equal(node.live.com_velocity[:n], tr.com_velocity)
+        assert len(node.live.crossing_times) == len(rec.crossings_t) >= 1
+        assert [M.time_to_ns(t) for t in node.live.crossing_times] == \
+            [M.time_to_ns(t) for t in rec.crossings_t]
+        assert np.array_equal(np.array(node.live.crossing_points), rec.crossings)
+        # the final summary: the run's, from the snapshots that arrived before the monitor
+        # finished on the last CoM (the last snapshot, same stamp, can come after it)
+        from bagutil import canonical
+        from swarmdelay.analysis import analyze_run
+        k = node.live.snapshots
+        assert k >= len(tr.t) - 1
+        expected = analyze_run(tr.com_t, tr.com, tr.com_velocity, tr.t[:k], tr.positions[:k],
+                               tr.velocities[:k], None, tr.delayed_fraction)
+        assert canonical(node.final_summary) == canonical(expected)
+        if k == len(tr.t):
+            assert canonical(node.final_summary) == canonical(rec.status)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from bagutil import SAVE_EVERY, SMALL, canonical, record_small
+from bagutil import SAVE_EVERY, SMALL, canonical, offline_crossings, record_small
 from swarm_monitor.bagread import bag_info, read_run, scan_bag
 from swarmdelay.analysis import analyze_run, summarize
 from swarmdelay.params import SwarmParams
@@ -39,7 +39,7 @@ def test_read_back_equals_what_was_recorded(recorded):
     for name in ARRAYS:
         assert np.array_equal(getattr(rec.trajectory, name), getattr(result, name)), name
     assert rec.status["state"] == summary["state"] and rec.status["dynamics"] == summary["dynamics"]
-    assert len(rec.crossings_t) == summary["metrics"]["section_points"]
+    assert len(rec.crossings_t) == len(offline_crossings(result.com_t, result.com_velocity)[0]) >= 3
 
 
 def test_analyze_on_the_bag_equals_analyze_run_in_memory(recorded):
@@ -95,7 +95,8 @@ def test_cli_simulate_bag_then_analyze_info_export(tmp_path, swarm_cmd):
     info = json.loads(_swarm(swarm_cmd, "info", bag, "--json").stdout)
     counts = {t["topic"]: t["count"] for t in info["topics"]}
     assert counts["/swarm/com"] == counts["/clock"] == 3001
-    assert counts["/swarm/states"] == counts["/swarm/poses"] == 3000 // 4 + 1
+    assert counts["/swarm/states"] == 3000 // 4 + 1
+    assert counts["/swarm/poses"] == 3000 // 48 + 1  # every 48 steps: 50 rounded to save_every 4
     assert info["duration_s"] == pytest.approx(30.0, abs=1e-9)
     assert info["params"]["seed"] == 5 and info["truncated"] is False
     text = _swarm(swarm_cmd, "info", bag).stdout

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from bagutil import canonical
+from bagutil import canonical, offline_crossings
 
 pytestmark = pytest.mark.slow
 
@@ -23,14 +23,18 @@ def test_paper_case_bag_analysis_equals_simulate(tmp_path, swarm_cmd, eps):
 
     sim = json.loads(swarm("simulate", f"configs/paper_eps{eps}.yaml", "--t-end", 400,
                            "--bag", bag, "--json", "-q"))
-    an = json.loads(swarm("analyze", bag, "--json", "-q", "--plots", tmp_path / "figs"))
+    an = json.loads(swarm("analyze", bag, "--json", "-q", "--plots", tmp_path / "figs",
+                          "--export", tmp_path / "t.npz"))
     assert (an["state"], an["dynamics"]) == (sim["state"], sim["dynamics"])
     assert canonical(an["metrics"]) == canonical(sim["metrics"])
     assert len(an["plots"]) == 4
     info = json.loads(swarm("info", bag, "--json"))
     counts = {t["topic"]: t["count"] for t in info["topics"]}
     assert counts["/swarm/com"] == 40001 and counts["/swarm/states"] == 4001
-    assert counts["/swarm/poincare"] == sim["metrics"]["section_points"]
+    from swarmdelay.trajectory import load_trajectory
+    tr = load_trajectory(tmp_path / "t.npz")
+    assert counts["/swarm/poincare"] == len(offline_crossings(tr.com_t, tr.com_velocity)[0])
+    assert counts["/swarm/status"] == 400 // 50 + 1
     out = tmp_path / "v.mp4"
     swarm("video", bag, out, "--start", 380, "--end", 400, "-q")
     assert out.stat().st_size > 10_000

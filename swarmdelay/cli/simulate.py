@@ -96,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
             summary = summarize(result, opts["transient"])
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-        if recorder is not None:
-            recorder.analysis(summary, result.com_t, result.com_velocity)
+        if recorder is not None:  # the final summary, as the monitor ends a run
+            recorder.status(float(result.com_t[-1]), summary)
     finally:
         if recorder is not None:
             recorder.finish()
