@@ -207,7 +207,7 @@ class RunRecord:
     trajectory : the arrays of :mod:`swarmdelay.trajectory` (``params`` from the bag)
     run_info : the ``swarm_run`` metadata record
     crossings_t, crossings : (M,), (M, 2) the recorded ``/swarm/poincare`` points
-    status : the last ``/swarm/status`` summary recorded (or None)
+    status : the last ``/swarm/status`` classification recorded (or None)
     bag : the scan (topics, counts, truncation)
     """
 
@@ -290,12 +290,11 @@ def read_run(path: str | Path) -> RunRecord:
     cross.sort(key=lambda c: c[0])
     ct = np.array([c[0] * 1e-9 for c in cross])
     cp = np.array([c[1][:2] for c in cross]).reshape(len(cross), 2)
-    status = None
-    st_msgs = bag.messages.get(topics.STATUS[0], [])
-    if st_msgs:
-        _, statuses = msgs.decode_status(max(st_msgs, key=lambda m: m[0])[2])
-        if statuses:
-            status = msgs.summary_from_key_values(statuses[0]["values"])
+    status = None  # the last classification (events share the topic under another name)
+    for _, _, data in sorted(bag.messages.get(topics.STATUS[0], []), key=lambda m: m[0]):
+        for st in msgs.decode_status(data)[1]:
+            if st["name"] == msgs.STATUS_NAME:
+                status = msgs.summary_from_key_values(st["values"])
     return RunRecord(traj, bag.run_info, ct, cp, status, bag)
 
 
