@@ -13,10 +13,12 @@ follow the replay either way.
 
 QoS: the recorded reliability, durability, deadline, lifespan and liveliness; the history is
 keep-last with depth at least :data:`REPLAY_DEPTH` (history does not affect compatibility,
-and rosbag2's player does not keep it either), so the publisher side never drops a burst;
-before exiting the player waits until reliable subscribers acknowledged everything. A
-subscriber whose own keep-last queue is shorter than a burst can still drop messages at
-``rate=0`` (as with ``ros2 bag play``): pace the replay for such subscribers.
+and rosbag2's player does not keep it either). At ``rate=0`` the player waits for the
+acknowledgements of reliable subscribers every ``depth`` messages (at most ``ACK_TIMEOUT``
+s), so its own history never discards a sample; before exiting it waits until everything
+was acknowledged. A subscriber whose own keep-last queue is shorter than a burst can still
+drop messages at ``rate=0`` (as with ``ros2 bag play``): pace the replay for it, or
+subscribe keep-all (what ``swarm monitor`` does).
 """
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ from .bag import DURATION_INFINITE, QosProfile
 from .bagread import BagContents
 
 CLOCK_TOPIC = contract.CLOCK[0]
+#: longest wait (s) for reliable subscribers to acknowledge, at ``rate=0``
+ACK_TIMEOUT = 2.0
 #: keep-last depth of the replay publishers (at least): rosbag2's player, too, offers the
 #: recorded reliability/durability/deadline/liveliness but its own history
 REPLAY_DEPTH = 1000
@@ -153,6 +157,23 @@ class BagPlayer:
         self._clock_cls = Clock
         self._reliable = [t for t, p in self.publishers.items()
                           if p.qos_profile.reliability.name == "RELIABLE"]
+        # as fast as possible, a reliable keep-last writer would discard samples not yet
+        # acknowledged once ``depth`` newer ones are queued: wait for the acknowledgements
+        # every ``depth`` messages instead (paced replays never need it; there a wait would
+        # only turn into a catch-up burst)
+        self._ack_every = ({t: self.publishers[t].qos_profile.depth for t in self._reliable}
+                           if opts.rate == 0 else {})
+        self._since_ack = {t: 0 for t in self._ack_every}
+
+    def _sent(self, topic: str) -> None:
+        every = self._ack_every.get(topic)
+        if every is None:
+            return
+        self._since_ack[topic] += 1
+        if self._since_ack[topic] >= every:
+            from rclpy.duration import Duration
+            self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            self._since_ack[topic] = 0
 
     def drain(self, timeout: float = 5.0) -> bool:
         """Wait until every reliable subscriber acknowledged everything (before exiting)."""
@@ -203,9 +224,11 @@ class BagPlayer:
                     break
                 if self.synth_clock and ns != last_clock:
                     self._publish_clock(ns)
+                    self._sent(CLOCK_TOPIC)
                     res.clock_published += 1
                     last_clock = ns
                 self.publishers[topic].publish(data)
+                self._sent(topic)
                 res.published[topic] += 1
                 if topic == CLOCK_TOPIC:
                     res.clock_published += 1
