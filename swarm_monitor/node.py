@@ -36,8 +36,6 @@ from .live import LiveAnalysis
 STATE_TOPIC = "/swarm/net/state"
 ACK_TOPIC = "/swarm/net/ack"
 
-#: publish the live classification every this many simulated time units
-STATUS_EVERY = 50.0
 #: acknowledge every this many steps
 ACK_EVERY = 10
 
@@ -73,7 +71,6 @@ class MonitorNode(Node):
         self.exit_code = 0
         self.rejected = 0
         self.final_summary: dict | None = None
-        self._next_status = STATUS_EVERY
         self._progress = progress
         self.dropped: list[dict] | None = None   # agents dropped from the run, when
         self._active = np.ones(params.n_agents, np.uint8)
@@ -208,14 +205,9 @@ class MonitorNode(Node):
             self._emit(topics.POINCARE[0], msgs.encode_point(tc, val), tc)
 
     def _maybe_status(self, t: float) -> None:
-        if t + 1e-9 < self._next_status:
-            return
-        self._next_status += STATUS_EVERY
-        try:
-            summary = self.live.summary()
-        except ValueError:
-            return
-        self._emit(topics.STATUS[0], msgs.encode_status(t, summary), t)
+        summary = self.live.due_status(t)
+        if summary is not None:
+            self._emit(topics.STATUS[0], msgs.encode_status(t, summary), t)
 
     def _finish(self, code: int) -> None:
         self.finished = True

@@ -30,7 +30,6 @@ from .bag import DEFAULT_QOS, BagWriter, QosProfile
 #: monitor node's defaults (swarm_monitor.node / __main__), so simulator and emulation bags
 #: hold the same messages
 POSE_EVERY = 50
-STATUS_EVERY = 50.0
 
 
 class SwarmRecorder:
@@ -105,7 +104,7 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     records a ``swarm run``: ``/clock`` and ``/swarm/com`` every step, ``/swarm/states``
     every ``save_every`` steps, ``/swarm/poses`` every ``pose_every`` (rounded down to a
     multiple of ``save_every``), each live Poincaré crossing on ``/swarm/poincare``, and
-    the live summary on ``/swarm/status`` every ``STATUS_EVERY`` time units. So a bag of
+    the live summary on ``/swarm/status`` every ``live.STATUS_EVERY`` time units. So a bag of
     ``swarm simulate`` and one of ``swarm run`` hold the same topics at the same stamps.
     The caller records the final summary (:meth:`SwarmRecorder.status`).
 
@@ -122,7 +121,6 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     pose_every = max(save_every, pose_every - pose_every % save_every)
     n = p.n_agents
     live = LiveAnalysis(p.dt, n, n_steps, save_every)
-    next_status = [STATUS_EVERY]
 
     def emit(step: int, r: np.ndarray, v: np.ndarray, frac: float) -> None:
         t = step * p.dt
@@ -132,38 +130,13 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
             recorder.states(t, r, v, poses=step % pose_every == 0)
         for tc, val in new:
             recorder.crossing(tc, val)
-        if t + 1e-9 >= next_status[0]:  # the monitor's status cadence
-            next_status[0] += STATUS_EVERY
-            try:
-                recorder.status(t, live.summary())
-            except ValueError:
-                pass
+        summary = live.due_status(t)  # the monitor's status cadence
+        if summary is not None:
+            recorder.status(t, summary)
 
-    success, message = True, "completed"
-    start = time.perf_counter()
-    prev_r, prev_v = sim.agents.r.copy(), sim.agents.v.copy()
-    k = 0
-    for k in range(1, n_steps + 1):
-        frac = sim.step()
-        emit(k - 1, prev_r, prev_v, frac)
-        r, v = sim.agents.r, sim.agents.v
-        if progress is not None and k % progress_every == 0:
-            progress(k, n_steps)
-        if not np.isfinite(r.mean(axis=0)).all():
-            success, message = False, f"state became non-finite at step {k} (t={k * p.dt:g})"
-            break
-        prev_r, prev_v = r.copy(), v.copy()
-    wall = time.perf_counter() - start
-    last = k if success else k - 1
-    if success:  # the final state starts no step: repeat the last fraction, like the simulator
-        emit(last, prev_r, prev_v, live.delayed_fraction[last - 1] if last >= 1 else np.nan)
+    result = sim.run(n_steps=n_steps, save_every=save_every, progress=progress,
+                     progress_every=progress_every, observer=emit)
     for tc, val in live.finalize():
         recorder.crossing(tc, val)
-    if progress is not None:
-        progress(last, n_steps)
-    a = live.arrays()
-    return SimulationResult(
-        params=p, t=a["t"], positions=a["positions"], velocities=a["velocities"],
-        com_t=a["com_t"], com=a["com"], com_velocity=a["com_velocity"],
-        delayed_fraction=a["delayed_fraction"], wall_time=wall, success=success,
-        message=message, extra={"live": live})
+    result.extra["live"] = live
+    return result

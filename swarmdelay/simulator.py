@@ -13,6 +13,10 @@ from .stepper import GroupStepper, NetworkSide
 
 #: progress(step_done, n_steps) — called about every ``progress_every`` steps.
 ProgressFn = Callable[[int, int], None]
+#: observer(step, positions, velocities, delayed_fraction) — called for every grid state
+#: once its delayed fraction is known (after the next step; the last at the end). The
+#: arrays are the simulator's own and are never modified afterwards (each step makes new).
+ObserverFn = Callable[[int, np.ndarray, np.ndarray, float], None]
 
 
 @dataclass
@@ -89,8 +93,10 @@ class Simulator:
         return frac
 
     def run(self, n_steps: int | None = None, save_every: int = 1,
-            progress: ProgressFn | None = None, progress_every: int = 1000) -> SimulationResult:
-        """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``."""
+            progress: ProgressFn | None = None, progress_every: int = 1000,
+            observer: ObserverFn | None = None) -> SimulationResult:
+        """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``;
+        ``observer`` sees every grid state (e.g. to record it as it goes)."""
         p = self.params
         n_steps = p.n_steps if n_steps is None else int(n_steps)
         if save_every < 1:
@@ -108,9 +114,14 @@ class Simulator:
         success, message = True, "completed"
         start = time.perf_counter()
         k = 0
+        step0 = self.agents.n
+        obs_r, obs_v = self.agents.r, self.agents.v
         for k in range(1, n_steps + 1):
             frac[k - 1] = self.step()
+            if observer is not None:
+                observer(step0 + k - 1, obs_r, obs_v, frac[k - 1])
             r, v = self.agents.r, self.agents.v
+            obs_r, obs_v = r, v
             com[k] = r.mean(axis=0)
             comv[k] = v.mean(axis=0)
             if k % save_every == 0:
@@ -124,6 +135,8 @@ class Simulator:
         last = k if success else k - 1
         if success:  # the final state starts no step: repeat the last fraction
             frac[last] = frac[last - 1] if last >= 1 else np.nan
+            if observer is not None:
+                observer(step0 + last, obs_r, obs_v, frac[last])
         n_kept = last // save_every + 1
         if progress is not None:
             progress(last, n_steps)

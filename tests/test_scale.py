@@ -80,25 +80,27 @@ def _rss_kb(pid):
 
 
 def test_soak_100k_steps_with_flat_memory(swarm_cmd, tmp_path):
-    """100,000 steps; resident memory of every process sampled after start-up and at the end."""
+    """100,000 steps, recording on; resident memory of every process sampled every 2 s.
+
+    Flat means: from 30 % of the run (start-up done, the monitor's bounded live-analysis
+    window full) to the end, no process grows by more than 8 MB.
+    """
     bag = tmp_path / "soak.mcap"
     proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "30", "--t-end", "1000",
                              "--out", str(bag), "--json", "-q"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     from tests_support import children_of, cmd_of
+    series = []  # (wall time, {process: rss kB})
     try:
         deadline = time.monotonic() + 120
         while len(children_of(proc.pid)) < 3 and time.monotonic() < deadline:
             time.sleep(0.5)
-        kids = children_of(proc.pid)
-        time.sleep(15)  # past start-up: the first samples
-        start = {cmd_of(k): _rss_kb(k) for k in kids}
-        last = dict(start)
+        kids = {k: cmd_of(k) for k in children_of(proc.pid)}
+        t0 = time.monotonic()
         while proc.poll() is None:
-            for k in kids:
-                r = _rss_kb(k) if Path(f"/proc/{k}").exists() else None
-                if r:
-                    last[cmd_of(k)] = r
+            sample = {name: _rss_kb(k) for k, name in kids.items() if Path(f"/proc/{k}").exists()}
+            if sample and all(sample.values()):
+                series.append((time.monotonic() - t0, sample))
             time.sleep(2)
         out, err = proc.communicate(timeout=60)
     finally:
@@ -107,11 +109,16 @@ def test_soak_100k_steps_with_flat_memory(swarm_cmd, tmp_path):
     assert proc.returncode == 0, err
     res = json.loads(out)
     assert res["network"]["steps_done"] == 100000
-    print("\nRSS (kB) after start-up -> at the end:")
-    for name in start:
-        print(f"  {name:<14} {start[name]:>8} -> {last[name]:>8}  ({last[name] - start[name]:+d})")
-    for name in start:
-        assert last[name] - start[name] < 20_000, (name, start[name], last[name])
+    total = series[-1][0]
+    first = series[1][1]
+    at30 = next(s for t, s in series if t >= 0.3 * total)
+    end = series[-1][1]
+    print("\nRSS (kB): after start-up / at 30 % / at the end")
+    for name in first:
+        print(f"  {name:<16} {first[name]:>8} {at30[name]:>8} {end[name]:>8}  "
+              f"(30 %->end {end[name] - at30[name]:+d})")
+    for name in at30:
+        assert end[name] - at30[name] < 8_000, (name, at30[name], end[name])
 
 
 def test_n1000_batched_equals_simulator(swarm_cmd, tmp_path):

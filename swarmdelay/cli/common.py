@@ -230,14 +230,18 @@ class Progress:
         elapsed = now - self.start
         rate = done / elapsed if elapsed > 0 else float("inf")
         eta = (total - done) / rate if rate > 0 and math.isfinite(rate) else float("nan")
-        pct = 100.0 * done / total if total else 100.0
-        msg = (f"{self.label} {pct:5.1f}%  t={done * self.unit_dt:.6g}/{total * self.unit_dt:.6g}"
-               f"  {rate:,.0f} steps/s  elapsed {elapsed:.1f}s  ETA {eta:.0f}s")
+        msg = self.line(done, total, rate, elapsed, eta)
         if self._tty:
             sys.stderr.write("\r" + msg + ("\n" if final else ""))
         else:
             sys.stderr.write(msg + "\n")
         sys.stderr.flush()
+
+    def line(self, done: int, total: int, rate: float, elapsed: float, eta: float) -> str:
+        """The text of one progress line (subclasses count other things than steps)."""
+        pct = 100.0 * done / total if total else 100.0
+        return (f"{self.label} {pct:5.1f}%  t={done * self.unit_dt:.6g}/{total * self.unit_dt:.6g}"
+                f"  {rate:,.0f} steps/s  elapsed {elapsed:.1f}s  ETA {eta:.0f}s")
 
 
 def log(msg: str, quiet: bool = False) -> None:
