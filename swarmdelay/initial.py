@@ -86,8 +86,11 @@ def load_initial(params: SwarmParams) -> InitialState:
     path = Path(params.init_file)
     if not path.is_file():
         raise DataError(f"init_file {str(path)!r}: no such file")
+    with open(path, "rb") as fh:
+        if fh.read(4) != b"PK\x03\x04":  # an .npz is a zip archive
+            raise DataError(f"init_file {str(path)!r}: not an .npz file")
     try:
-        with np.load(path) as data:
+        with np.load(path, allow_pickle=False) as data:
             arrays = {key: np.array(data[key], dtype=float) for key in data.files
                       if key in ("positions", "velocities", "history_positions", "history_velocities")}
     except Exception as exc:  # numpy raises several types for a bad file

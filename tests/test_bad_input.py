@@ -27,7 +27,7 @@ CASES = [
     ("config that is not YAML", ["simulate", "{d}/broken.yaml"], "not valid YAML"),
     ("missing config file", ["simulate", "{d}/nope.yaml"], "nope.yaml"),
     ("missing initial-condition file", ["simulate", "--initial", "file", "--init-file", "{d}/nope.npz"], "nope.npz"),
-    ("initial-condition file that is not .npz", ["simulate", "--initial", "file", "--init-file", "{d}/text.txt"], "not a readable .npz"),
+    ("initial-condition file that is not .npz", ["simulate", "--initial", "file", "--init-file", "{d}/text.txt"], "not an .npz file"),
     ("initial condition of the wrong size", ["simulate", "--n-agents", "5", "--initial", "file", "--init-file", "{d}/small.npz"], "expected (5, 2)"),
     ("output in a missing directory", ["simulate", "--out", "{d}/no/such/dir/x.npz"], "does not exist"),
     ("output that is a directory", ["simulate", "--out", "{d}"], "is a directory"),
