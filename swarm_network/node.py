@@ -277,9 +277,12 @@ class NetworkNode(Node):
             return
         missing = self.missing_groups()
         if not missing:
-            if self.step - self.monitor_acked > self.settings.monitor_window:
-                self.finish(EXIT_LOST_AGENTS, f"monitor stopped acknowledging: last ACK step "
-                            f"{self.monitor_acked}, network at step {self.step}")
+            # waiting for the monitor: a busy or CPU-starved monitor is not a lost one, so
+            # it gets longer than an agent before the run is given up
+            monitor_timeout = max(30.0, 5.0 * self.settings.step_timeout)
+            if self.step - self.monitor_acked > self.settings.monitor_window and waited > monitor_timeout:
+                self.finish(EXIT_LOST_AGENTS, f"monitor stopped acknowledging for {waited:.0f} s: "
+                            f"last ACK step {self.monitor_acked}, network at step {self.step}")
             return
         last_done = self.step - 1
         what = (f"step {self.step} stage {self.stage} timed out after {waited:.1f} s waiting for "

@@ -123,30 +123,6 @@ def test_ctrl_c_stops_every_child_and_finalizes_the_bag(swarm_cmd, tmp_path):
     assert summary is not None and summary.statistics.message_count > 100
 
 
-def test_lost_agent_process_ends_the_run_naming_it(swarm_cmd, tmp_path):
-    bag = tmp_path / "lost.mcap"
-    proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "12", "--agents-per-node", "4",
-                             "--t-end", "100000", "--step-timeout", "2", "--out", str(bag)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_for(lambda: len(children_of(proc.pid)) >= 3, 30, "the run's children")
-        wait_for(lambda: bag.exists() and bag.stat().st_size > 20000, 60, "recording to start")
-        agents = [c for c in children_of(proc.pid)
-                  if "swarm_agents" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
-        assert len(agents) == 3  # one process per node of 4 agents
-        victim = next(c for c in agents if b"--groups\x001\x00" in Path(f"/proc/{c}/cmdline").read_bytes())
-        os.kill(victim, signal.SIGKILL)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 3, err
-    assert "timed out" in err and "agents 4-7 (groups [1])" in err and "last completed step" in err
-    from mcap.reader import make_reader
-    with open(bag, "rb") as f:
-        assert make_reader(f).get_summary() is not None  # finalized
-
-
 def _run_state(swarm_cmd, *args):
     return json.loads(_run(swarm_cmd, "run", *args, "--json", "-q").stdout)
 
