@@ -1,0 +1,205 @@
+"""Piecewise-polynomial collocation on a periodic mesh: nodes, bases, evaluation, meshes.
+
+A function on one period, normalised time s in [0, 1], is a continuous piecewise
+polynomial of degree m on a mesh ``0 = t_0 < ... < t_L = 1``. On interval i it is given
+by its values at the m + 1 Chebyshev-Lobatto points ``t_i + h_i xi_j``; neighbouring
+intervals share their end point, so the whole function is held by ``L m + 1`` values
+("representation points", global index ``g = i m + j``). The differential equation is
+imposed at the m Gauss-Legendre points of every interval (collocation points). On a fixed
+mesh the error is O(h^m) in the max-norm, and the collocation solution is superconvergent
+at the mesh points; derived quantities such as the period and the Floquet multipliers
+converge at a high order (measured in the tests).
+
+Everything here is a pure function of its arguments; tables of nodes are cached.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+
+@lru_cache(maxsize=None)
+def lobatto_nodes(m: int) -> np.ndarray:
+    """The m + 1 Chebyshev-Lobatto points on [0, 1], increasing, ends included."""
+    return 0.5 * (1.0 - np.cos(np.pi * np.arange(m + 1) / m))
+
+
+@lru_cache(maxsize=None)
+def gauss_nodes(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The m Gauss-Legendre points on [0, 1] and their quadrature weights (sum 1)."""
+    x, w = np.polynomial.legendre.leggauss(m)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+@lru_cache(maxsize=None)
+def _bary_weights(m: int) -> np.ndarray:
+    xi = lobatto_nodes(m)
+    diff = xi[:, None] - xi[None, :]
+    np.fill_diagonal(diff, 1.0)
+    return 1.0 / np.prod(diff, axis=1)
+
+
+def lagrange(m: int, x: np.ndarray, derivative: bool = False) -> np.ndarray:
+    """Lagrange basis on the Lobatto nodes of degree m, at local points x in [0, 1].
+
+    Returns an array (len(x), m + 1): ``P[p, j] = l_j(x_p)``, or ``l_j'(x_p)`` (d/dx of
+    the local coordinate) when ``derivative`` is set.
+    """
+    xi = lobatto_nodes(m)
+    w = _bary_weights(m)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    diff = x[:, None] - xi[None, :]
+    exact = np.isclose(diff, 0.0, atol=1e-14, rtol=0.0)
+    diff = np.where(exact, 1.0, diff)
+    # l_j(x) = w_j / (x - xi_j) / sum_k w_k / (x - xi_k), except at the nodes
+    q = w[None, :] / diff
+    val = q / q.sum(axis=1, keepdims=True)
+    hit = exact.any(axis=1)
+    val[hit] = exact[hit].astype(float)
+    if not derivative:
+        return val
+    # l_j'(x) = l_j(x) * sum_{k != j} 1/(x - xi_k), evaluated by the product rule; at a
+    # node use the differentiation matrix of the nodes instead
+    dmat = _diff_matrix(m)
+    der = np.empty_like(val)
+    for p in range(x.size):
+        if hit[p]:
+            der[p] = dmat[np.argmax(exact[p])]
+        else:
+            inv = 1.0 / (x[p] - xi)
+            der[p] = val[p] * (inv.sum() - inv)
+    return der
+
+
+@lru_cache(maxsize=None)
+def _diff_matrix(m: int) -> np.ndarray:
+    xi = lobatto_nodes(m)
+    w = _bary_weights(m)
+    d = np.zeros((m + 1, m + 1))
+    for i in range(m + 1):
+        for j in range(m + 1):
+            if i != j:
+                d[i, j] = (w[j] / w[i]) / (xi[i] - xi[j])
+        d[i, i] = -d[i].sum()
+    return d
+
+
+@lru_cache(maxsize=None)
+def mth_derivative_weights(m: int) -> np.ndarray:
+    """Weights c_j with ``sum_j c_j u(xi_j) = u^{(m)}`` for a degree-m polynomial on [0,1]."""
+    xi = lobatto_nodes(m)
+    # m-th derivative of the Lagrange basis: m! times its leading coefficient
+    w = _bary_weights(m)
+    from math import factorial
+    return factorial(m) * w
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A periodic mesh on [0, 1] carrying polynomials of degree ``degree``.
+
+    Attributes
+    ----------
+    points : (L + 1,) array
+        Mesh points, ``points[0] = 0``, ``points[-1] = 1``.
+    degree : int
+        m, the polynomial degree on each interval.
+    """
+
+    points: np.ndarray
+    degree: int
+
+    @staticmethod
+    def uniform(intervals: int, degree: int) -> "Mesh":
+        return Mesh(np.linspace(0.0, 1.0, intervals + 1), degree)
+
+    @property
+    def intervals(self) -> int:
+        return self.points.size - 1
+
+    @property
+    def widths(self) -> np.ndarray:
+        return np.diff(self.points)
+
+    @property
+    def n_rep(self) -> int:
+        """L m + 1, number of representation points (the last one is s = 1)."""
+        return self.intervals * self.degree + 1
+
+    def rep_points(self) -> np.ndarray:
+        """s of every representation point, shape (L m + 1,)."""
+        xi = lobatto_nodes(self.degree)
+        s = (self.points[:-1, None] + self.widths[:, None] * xi[None, :-1]).ravel()
+        return np.append(s, 1.0)
+
+    def colloc_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Collocation points s (L m,), their interval index (L m,), quadrature weights."""
+        g, w = gauss_nodes(self.degree)
+        s = (self.points[:-1, None] + self.widths[:, None] * g[None, :]).ravel()
+        idx = np.repeat(np.arange(self.intervals), self.degree)
+        wq = (self.widths[:, None] * w[None, :]).ravel()
+        return s, idx, wq
+
+    def locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For points s (any real), the period shift n = floor(s), the interval index
+        of s - n and the local coordinate in [0, 1]."""
+        s = np.asarray(s, dtype=float)
+        n = np.floor(s)
+        s0 = s - n
+        i = np.clip(np.searchsorted(self.points, s0, side="right") - 1, 0, self.intervals - 1)
+        x = (s0 - self.points[i]) / self.widths[i]
+        return n.astype(int), i, x
+
+    def basis(self, s: np.ndarray, derivative: bool = False):
+        """Interpolation rows at points s: period shift (n,), first global index of the
+        interval's representation points (n,), and the (n, m + 1) weights. With
+        ``derivative`` the weights give d/ds."""
+        n, i, x = self.locate(s)
+        P = lagrange(self.degree, x, derivative)
+        if derivative:
+            P = P / self.widths[i][:, None]
+        return n, i * self.degree, P
+
+    def adapted(self, values: np.ndarray, intervals: int | None = None,
+                floor: float = 0.05) -> "Mesh":
+        """A new mesh that equidistributes the (m+1)-th derivative of ``values``.
+
+        ``values`` is (L m + 1, n) at this mesh's representation points. The monitor per
+        interval is ``|u^{(m+1)}|^{1/(m+1)}`` (the m-th derivative differenced across
+        neighbouring intervals, periodically), raised to at least ``floor`` times its mean
+        so that smooth stretches keep some points.
+        """
+        m = self.degree
+        L = self.intervals
+        intervals = intervals or L
+        cw = mth_derivative_weights(m)
+        blocks = np.stack([values[i * m: i * m + m + 1] for i in range(L)])  # (L, m+1, n)
+        h = self.widths
+        dm = np.einsum("j,ijk->ik", cw, blocks) / h[:, None] ** m  # (L, n)
+        nxt = np.roll(dm, -1, axis=0)
+        prv = np.roll(dm, 1, axis=0)
+        hn, hp = np.roll(h, -1), np.roll(h, 1)
+        dm1 = (np.abs(nxt - dm) / (0.5 * (hn + h))[:, None]
+               + np.abs(dm - prv) / (0.5 * (h + hp))[:, None]) / 2.0
+        rho = np.max(dm1, axis=1) ** (1.0 / (m + 1))
+        rho = np.maximum(rho, floor * max(rho.mean(), 1e-300))
+        cum = np.concatenate([[0.0], np.cumsum(rho * h)])
+        levels = np.linspace(0.0, cum[-1], intervals + 1)
+        new = np.interp(levels, cum, self.points)
+        new[0], new[-1] = 0.0, 1.0
+        return Mesh(new, m)
+
+
+def evaluate(mesh: Mesh, values: np.ndarray, s: np.ndarray, drift: np.ndarray | None = None,
+             derivative: bool = False) -> np.ndarray:
+    """Evaluate the piecewise polynomial (values at representation points, (L m + 1, n))
+    at any s, extended by ``u(s + 1) = u(s) + drift`` (drift (n,), default 0)."""
+    n, g0, P = mesh.basis(s, derivative)
+    m = mesh.degree
+    idx = g0[:, None] + np.arange(m + 1)[None, :]
+    out = np.einsum("pj,pjk->pk", P, values[idx])
+    if drift is not None and not derivative:
+        out = out + n[:, None] * np.asarray(drift)[None, :]
+    return out
