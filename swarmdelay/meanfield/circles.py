@@ -170,7 +170,24 @@ def _rho_of(w: float, tau: float) -> float:
     return math.sqrt(q) / w if q > 0 else float("nan")
 
 
-def circular_orbits(params: MeanFieldParams, n_grid: int = 4000) -> list[CircularOrbit]:
+def circle_equation(params: MeanFieldParams, omega) -> np.ndarray:
+    """F(w) = a (1 - cos w tau) H(D(w) - eps) - w^2, zero on a circle (vectorised).
+
+    rho(w) from ``rho^2 w^2 = 1 - w cot(w tau/2)``; NaN where that is not positive. For
+    the sharp step H = 1 is used (its circles must also have D > eps, checked by the
+    callers).
+    """
+    a, tau, eps, k = params.a, params.tau, params.eps, params.k
+    w = np.asarray(omega, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = 1.0 - w / np.tan(0.5 * w * tau)
+        rho = np.where(q > 0, np.sqrt(np.abs(q)) / w, np.nan)
+        dist = 2.0 * rho * np.abs(np.sin(0.5 * w * tau))
+    h = 1.0 if k is None else heaviside(dist - eps, k)
+    return a * (1.0 - np.cos(w * tau)) * h - w * w
+
+
+def circular_orbits(params: MeanFieldParams, n_grid: int = 3000) -> list[CircularOrbit]:
     """Every circle (w > 0, rho > 0) of the mean field at ``params``, by decreasing w.
 
     Solves ``a (1 - cos w tau) H(D(w) - eps) = w^2`` on (0, sqrt(2 a)] (H <= 1 bounds w)
@@ -178,35 +195,29 @@ def circular_orbits(params: MeanFieldParams, n_grid: int = 4000) -> list[Circula
     ``rho^2 w^2 = 1 - w cot(w tau/2)``. For the sharp step the roots are those of the
     H = 1 equation with D > eps (a sign change across the jump of H is not a root).
     """
-    a, tau, eps, k = params.a, params.tau, params.eps, params.k
-    if a <= 0.0:
+    if params.a <= 0.0:
         return []
-    w_max = math.sqrt(2.0 * a) * (1.0 + 1e-9)
-
-    def f(w: float, sharp_h: float | None = None) -> float:
-        rho = _rho_of(w, tau)
-        if not math.isfinite(rho):
-            return float("nan")
-        if sharp_h is not None:
-            h = sharp_h
-        else:
-            h = float(heaviside(2.0 * rho * abs(math.sin(0.5 * w * tau)) - eps, k))
-        return a * (1.0 - math.cos(w * tau)) * h - w * w
-
+    w_max = math.sqrt(2.0 * params.a) * (1.0 + 1e-9)
     grid = np.linspace(w_max / n_grid, w_max, n_grid)
-    sharp = k is None
-    vals = np.array([f(w, 1.0 if sharp else None) for w in grid])
+    vals = circle_equation(params, grid)
+    fun = lambda w: float(circle_equation(params, w))  # noqa: E731
     out = []
-    for i in range(n_grid - 1):
-        f0, f1 = vals[i], vals[i + 1]
-        if not (np.isfinite(f0) and np.isfinite(f1)) or f0 * f1 > 0:
-            continue
-        fun = (lambda w: f(w, 1.0)) if sharp else f
-        w = grid[i] if f0 == 0.0 else brentq(fun, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15)
-        rho = _rho_of(w, tau)
-        orb = CircularOrbit(params, float(w), float(rho))
-        if sharp and not orb.distance > eps:
+    ok = np.isfinite(vals[:-1]) & np.isfinite(vals[1:]) & (vals[:-1] * vals[1:] <= 0)
+    for i in np.nonzero(ok)[0]:
+        if vals[i + 1] == 0.0 and i + 1 < grid.size - 1:
+            continue  # counted at the next bracket
+        w = grid[i] if vals[i] == 0.0 else brentq(fun, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15)
+        orb = CircularOrbit(params, float(w), float(_rho_of(w, params.tau)))
+        if params.k is None and not orb.distance > params.eps:
             continue
         if orb.residual() < 1e-9:
             out.append(orb)
     return sorted(out, key=lambda o: -o.omega)
+
+
+def multiplier_kind(lam: complex, tol: float = 1e-7) -> str:
+    """``torus`` for a complex multiplier, ``period_doubling`` for a real negative one,
+    ``branch_point`` for a real positive one."""
+    if abs(lam.imag) > tol * max(1.0, abs(lam)):
+        return "torus"
+    return "period_doubling" if lam.real < 0 else "branch_point"

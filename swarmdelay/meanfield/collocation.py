@@ -163,13 +163,16 @@ class Mesh:
         return n, i * self.degree, P
 
     def adapted(self, values: np.ndarray, intervals: int | None = None,
-                floor: float = 0.05) -> "Mesh":
+                floor: float = 0.05, breakpoints=()) -> "Mesh":
         """A new mesh that equidistributes the (m+1)-th derivative of ``values``.
 
         ``values`` is (L m + 1, n) at this mesh's representation points. The monitor per
         interval is ``|u^{(m+1)}|^{1/(m+1)}`` (the m-th derivative differenced across
         neighbouring intervals, periodically), raised to at least ``floor`` times its mean
-        so that smooth stretches keep some points.
+        so that smooth stretches keep some points. ``breakpoints`` (s values in (0, 1))
+        become mesh points: put them where the solution has a kink, so that no
+        polynomial straddles it; the intervals are shared out among the segments
+        between breakpoints in proportion to their monitor integral.
         """
         m = self.degree
         L = self.intervals
@@ -186,8 +189,29 @@ class Mesh:
         rho = np.max(dm1, axis=1) ** (1.0 / (m + 1))
         rho = np.maximum(rho, floor * max(rho.mean(), 1e-300))
         cum = np.concatenate([[0.0], np.cumsum(rho * h)])
-        levels = np.linspace(0.0, cum[-1], intervals + 1)
-        new = np.interp(levels, cum, self.points)
+        inv = lambda level: np.interp(level, cum, self.points)  # noqa: E731
+        fwd = lambda s: np.interp(s, self.points, cum)          # noqa: E731
+        bps = np.unique(np.clip(np.asarray(breakpoints, float), 0.0, 1.0))
+        bps = bps[(bps > 1e-9) & (bps < 1.0 - 1e-9)]
+        edges = np.concatenate([[0.0], bps, [1.0]])
+        weight = np.diff(fwd(edges))
+        n_seg = edges.size - 1
+        if intervals < n_seg:
+            intervals = n_seg
+        share = weight / weight.sum() * intervals
+        counts = np.maximum(1, np.floor(share).astype(int))
+        while counts.sum() < intervals:
+            counts[np.argmax(share - counts)] += 1
+        while counts.sum() > intervals:
+            j = np.argmax(np.where(counts > 1, counts - share, -np.inf))
+            counts[j] -= 1
+        pts = [0.0]
+        for j in range(n_seg):
+            levels = np.linspace(fwd(edges[j]), fwd(edges[j + 1]), counts[j] + 1)[1:]
+            seg = inv(levels)
+            seg[-1] = edges[j + 1]
+            pts.extend(seg)
+        new = np.array(pts)
         new[0], new[-1] = 0.0, 1.0
         return Mesh(new, m)
 

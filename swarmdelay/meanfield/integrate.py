@@ -136,15 +136,17 @@ def delay_steps(params: MeanFieldParams, dt: float) -> int:
     return m
 
 
-def line_history(amplitude: float = 1.0, omega: float = 0.6, direction=(1.0, 0.0)) -> History:
-    """History ``R(t) = amplitude cos(omega t) e`` for t <= 0 (an oscillation along e)."""
+def line_history(amplitude: float = 1.0, omega: float = 0.6, direction=(1.0, 0.0),
+                 phase: float = 1.0) -> History:
+    """History ``R(t) = amplitude cos(omega t + phase) e`` for t <= 0 (an oscillation
+    along e; the default phase gives a nonzero velocity at t = 0)."""
     e = np.asarray(direction, dtype=float)
     e = e / np.linalg.norm(e)
 
     def hist(t):
         t = np.asarray(t, dtype=float)
-        return (amplitude * np.cos(omega * t)[:, None] * e,
-                -amplitude * omega * np.sin(omega * t)[:, None] * e)
+        return (amplitude * np.cos(omega * t + phase)[:, None] * e,
+                -amplitude * omega * np.sin(omega * t + phase)[:, None] * e)
     return hist
 
 

@@ -410,8 +410,43 @@ def solve_orbit(guess: PeriodicOrbit, settings: CollocationSettings | None = Non
         z, steps, resid = newton(system, system.pack(orbit), settings.tol, settings.max_iter)
         orbit = system.orbit(z, resid, steps)
         if r < rounds:
-            orbit = orbit.on_mesh(orbit.mesh.adapted(orbit.Y))
+            orbit = remesh(orbit)
     return orbit
+
+
+def kinks(orbit: PeriodicOrbit, per_interval: int = 6) -> np.ndarray:
+    """Times s in (0, 1) where the delayed displacement of a line orbit vanishes.
+
+    There ``g(d) = d H(|d| - eps)`` is only C^1 in d (|d| has a corner), so the
+    acceleration has a corner in time; mesh points placed there keep the collocation at
+    its full order. Planar orbits generically never have d = 0: none returned.
+    """
+    if orbit.dim != 1:
+        return np.zeros(0)
+    mesh = orbit.mesh
+    n = mesh.intervals * per_interval
+    s = np.concatenate([mesh.points[:-1, None] + mesh.widths[:, None]
+                        * (np.arange(per_interval) / per_interval)[None, :]]).ravel()
+    s = np.append(s, 1.0)
+    tau_s = orbit.params.tau / orbit.period
+    drift = np.array([orbit.drift[0], 0.0])
+
+    def d(x):
+        x = np.atleast_1d(x)
+        return (evaluate(mesh, orbit.Y, x, drift)[:, 0]
+                - evaluate(mesh, orbit.Y, x - tau_s, drift)[:, 0])
+    vals = d(s)
+    out = []
+    from scipy.optimize import brentq
+    for i in np.nonzero(vals[:-1] * vals[1:] < 0)[0]:
+        out.append(brentq(lambda x: float(d(x)[0]), s[i], s[i + 1], xtol=1e-15))
+    return np.array(out)
+
+
+def remesh(orbit: PeriodicOrbit, intervals: int | None = None) -> PeriodicOrbit:
+    """The orbit on a mesh adapted to it (equidistribution, mesh points at the kinks)."""
+    mesh = orbit.mesh.adapted(orbit.Y, intervals, breakpoints=kinks(orbit))
+    return orbit.on_mesh(mesh)
 
 
 # ---------------------------------------------------------------------------------------

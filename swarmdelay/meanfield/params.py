@@ -161,7 +161,7 @@ class ContinuationSettings(_Frozen):
     ds_min: float = 1e-5
     ds_max: float = 0.1
     max_steps: int = 400
-    adapt_every: int = 5
+    adapt_every: int = 1
     locate_tol: float = 1e-9
 
     def __post_init__(self) -> None:

@@ -1,0 +1,373 @@
+"""Pseudo-arclength continuation of periodic orbits, stability, and special points.
+
+A branch is followed in one parameter p (``"tau"``, ``"a"`` or ``"eps"``) by
+predictor-corrector steps on ``z = (Y, T, c, [beta], p)``::
+
+    predictor  z* = z_j + ds t_j          (t_j the unit tangent, weighted norm)
+    corrector  G(z) = 0,  <W (z - z*), t_j> = 0    (Newton)
+
+with weights W = 1/n on the n mesh values (so the profile counts like one number) and
+1 on T, c and p. The step grows after easy corrections and halves after failures. Every
+few steps the mesh is re-adapted to the current orbit.
+
+At every point the Floquet multipliers are computed (:mod:`.floquet`; line orbits by
+their two blocks, along and across the line). Between consecutive points:
+
+* ``fold``: the p-component of the tangent changes sign; located by the secant method
+  on that component;
+* ``torus`` (Neimark-Sacker): a complex pair of nontrivial multipliers crosses the unit
+  circle; ``period_doubling``: a real negative one does; ``branch_point``: a real
+  positive one does without a fold (symmetry breaking, e.g. a line orbit becoming
+  unstable across the line);
+
+each located by the secant (Illinois) method on ``|lambda| - 1`` of the crossing
+multiplier, on points corrected perpendicular to the chord between the two branch
+points.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ParameterError
+from .floquet import FloquetResult, floquet
+from .orbits import ConvergenceError, OrbitSystem, PeriodicOrbit, newton, remesh
+from .params import CollocationSettings, ContinuationSettings
+
+KINDS = ("fold", "torus", "period_doubling", "branch_point", "hopf")
+#: a multiplier with |Im| below this (relative) counts as real
+_REAL_TOL = 1e-6
+
+
+@dataclass
+class BranchPoint:
+    """One point of a branch: the orbit, its free-parameter value and its stability."""
+
+    orbit: PeriodicOrbit
+    p: float
+    tangent_p: float
+    multipliers: np.ndarray              # nontrivial multipliers, decreasing modulus
+    trivial_error: float
+    blocks: np.ndarray                   # which block each multiplier belongs to
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.multipliers.size == 0 or abs(self.multipliers[0]) < 1.0)
+
+    @property
+    def n_unstable(self) -> int:
+        return int(np.sum(np.abs(self.multipliers) > 1.0))
+
+
+@dataclass
+class SpecialPoint:
+    """A located bifurcation: ``kind`` in KINDS, the orbit there and its multipliers."""
+
+    kind: str
+    orbit: PeriodicOrbit
+    multipliers: np.ndarray
+    critical: complex
+    free: str
+    block: str = "full"
+    located: bool = True
+
+    def to_dict(self) -> dict:
+        p = self.orbit.params
+        return {"kind": self.kind, "a": p.a, "tau": p.tau, "eps": p.eps, "k": p.k,
+                "period": self.orbit.period, "amplitude": self.orbit.amplitude,
+                "norm": self.orbit.norm, "drift": list(np.atleast_1d(self.orbit.drift)),
+                "block": self.block, "located": self.located,
+                "critical_multiplier": [self.critical.real, self.critical.imag],
+                "multipliers": [[complex(m).real, complex(m).imag] for m in self.multipliers]}
+
+
+@dataclass
+class Branch:
+    """Result of :func:`continue_orbit`: points in order, special points, how it ended."""
+
+    free: str
+    points: list[BranchPoint] = field(default_factory=list)
+    special: list[SpecialPoint] = field(default_factory=list)
+    message: str = ""
+
+    @property
+    def p(self) -> np.ndarray:
+        return np.array([q.p for q in self.points])
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.array([q.stable for q in self.points])
+
+
+def stability(orbit: PeriodicOrbit, n_keep: int = 8):
+    """Nontrivial multipliers (decreasing modulus), their blocks and the worst trivial
+    multiplier error. Line orbits: both blocks; planar orbits: the full problem."""
+    if orbit.dim == 1:
+        par = floquet(orbit, block="parallel")
+        tra = floquet(orbit, block="transverse")
+        mults = np.concatenate([par.nontrivial[:n_keep], tra.nontrivial[:n_keep]])
+        blocks = np.array(["parallel"] * min(n_keep, par.nontrivial.size)
+                          + ["transverse"] * min(n_keep, tra.nontrivial.size))
+        err = max(par.trivial_error, tra.trivial_error)
+    else:
+        fr = floquet(orbit)
+        mults = fr.nontrivial[:n_keep]
+        blocks = np.array(["full"] * mults.size)
+        err = fr.trivial_error
+    order = np.argsort(-np.abs(mults), kind="stable")
+    return mults[order], blocks[order], err
+
+
+class _Stepper:
+    """Holds the system on the current mesh and does corrections/tangents."""
+
+    def __init__(self, orbit: PeriodicOrbit, free: str, coll: CollocationSettings):
+        self.free = free
+        self.coll = coll
+        self.set_orbit(orbit)
+
+    def set_orbit(self, orbit: PeriodicOrbit) -> None:
+        self.system = OrbitSystem(orbit.params, orbit.mesh, orbit.dim, self.free)
+        self.system.set_reference(orbit)
+        n = self.system.n_z
+        self.W = np.ones(n)
+        self.W[: self.system.n_Y] = 1.0 / self.system.mesh.n_rep
+
+    def tangent(self, z: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
+        _, J = self.system.evaluate(z)
+        if prev is None:
+            row = np.zeros(z.size); row[-1] = 1.0
+        else:
+            row = self.W * prev
+        A = sp.vstack([J, sp.csr_matrix(row)]).tocsc()
+        rhs = np.zeros(z.size); rhs[-1] = 1.0
+        t = spla.splu(A).solve(rhs)
+        t /= math.sqrt(np.dot(self.W * t, t))
+        if prev is not None and np.dot(self.W * t, prev) < 0:
+            t = -t
+        return t
+
+    def correct(self, z_pred: np.ndarray, direction: np.ndarray):
+        Wd = self.W * direction
+
+        def extra(z):
+            return np.array([np.dot(Wd, z - z_pred)]), Wd[None, :]
+        return newton(self.system, z_pred, self.coll.tol, self.coll.max_iter, extra=extra)
+
+
+def _crossing_kind(lam: complex) -> str:
+    if abs(lam.imag) > _REAL_TOL * max(1.0, abs(lam)):
+        return "torus"
+    return "period_doubling" if lam.real < 0 else "branch_point"
+
+
+def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
+                   p_range: tuple[float, float] = (0.0, math.inf), direction: int = 1,
+                   settings: ContinuationSettings | None = None,
+                   collocation: CollocationSettings | None = None,
+                   progress: Callable[[BranchPoint], None] | None = None,
+                   locate: bool = True) -> Branch:
+    """Follow the family of ``orbit`` in parameter ``free`` within ``p_range``.
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        A solved orbit (see :func:`~.orbits.solve_orbit`); its mesh is used.
+    free : ``"tau"``, ``"a"`` or ``"eps"``
+    p_range : (low, high)
+        The continuation stops when the parameter leaves this interval.
+    direction : +1 or -1
+        Initial direction of the parameter.
+    progress : callable(BranchPoint), optional
+        Called after every accepted point.
+    locate : bool
+        Locate special points accurately (else only detected, at the nearer point).
+
+    Returns
+    -------
+    Branch
+    """
+    settings = settings or ContinuationSettings()
+    collocation = collocation or CollocationSettings()
+    if direction not in (1, -1):
+        raise ParameterError("direction", direction, "must be +1 or -1")
+    lo, hi = p_range
+    st = _Stepper(orbit, free, collocation)
+    z = st.system.pack(orbit)
+    t = st.tangent(z, None) * direction
+    branch = Branch(free)
+
+    def make_point(z_, t_):
+        orb = st.system.orbit(z_)
+        mults, blocks, err = stability(orb)
+        return BranchPoint(orb, float(z_[-1]), float(t_[-1]), mults, err, blocks)
+
+    pt = make_point(z, t)
+    branch.points.append(pt)
+    if progress:
+        progress(pt)
+    ds = settings.ds
+    steps_since_adapt = 0
+    for step in range(settings.max_steps):
+        z_pred = z + ds * t
+        try:
+            z_new, iters, _ = st.correct(z_pred, t)
+        except (ConvergenceError, RuntimeError, ValueError):
+            ds *= 0.5
+            if ds < settings.ds_min:
+                branch.message = f"step size fell below ds_min at p={z[-1]:.8g}"
+                break
+            continue
+        t_new = st.tangent(z_new, t)
+        new = make_point(z_new, t_new)
+        prev = branch.points[-1]
+        if locate:
+            branch.special.extend(_detect(st, prev, new, z, z_new, t, t_new, settings))
+        branch.points.append(new)
+        if progress:
+            progress(new)
+        z, t = z_new, t_new
+        st.system.set_reference(new.orbit)
+        if not lo <= z[-1] <= hi:
+            branch.message = f"left the range at p={z[-1]:.8g}"
+            break
+        ds = min(ds * (1.3 if iters <= 3 else 1.0), settings.ds_max) if iters <= 4 else ds * 0.7
+        steps_since_adapt += 1
+        if collocation.adapt and steps_since_adapt >= settings.adapt_every:
+            steps_since_adapt = 0
+            orb = new.orbit
+            orb = remesh(orb)
+            fixed = OrbitSystem(orb.params, orb.mesh, orb.dim)
+            fixed.set_reference(orb)
+            try:
+                zf, _, _ = newton(fixed, fixed.pack(orb), collocation.tol, collocation.max_iter)
+            except ConvergenceError:
+                continue
+            orb = fixed.orbit(zf)
+            st.set_orbit(orb)
+            z = st.system.pack(orb)
+            t = st.tangent(z, None) * (1 if t[-1] >= 0 else -1) if abs(t[-1]) > 1e-3 else t
+            if t.size != z.size:
+                t = st.tangent(z, None)
+    else:
+        branch.message = f"max_steps={settings.max_steps} reached at p={z[-1]:.8g}"
+    return branch
+
+
+def _nearest(mults, blocks, block, kind=None):
+    """The nontrivial multiplier of ``block`` (and ``kind``) nearest the unit circle."""
+    best = None
+    for lam, b in zip(mults, blocks):
+        lam = complex(lam)
+        if b != block or (kind is not None and _crossing_kind(lam) != kind):
+            continue
+        if kind == "torus" and lam.imag < 0:
+            continue
+        if best is None or abs(abs(lam) - 1.0) < abs(abs(best) - 1.0):
+            best = lam
+    return best
+
+
+def _n_out(pt: BranchPoint, block: str) -> int:
+    return int(np.sum((np.abs(pt.multipliers) > 1.0) & (pt.blocks == block)))
+
+
+def _detect(st: _Stepper, a: BranchPoint, b: BranchPoint, za, zb, ta, tb,
+            settings: ContinuationSettings) -> list[SpecialPoint]:
+    """Special points between two consecutive branch points (see module docstring)."""
+    found = []
+    fold = a.tangent_p * b.tangent_p < 0
+    if fold:
+        found.append(_locate_fold(st, za, zb, ta, settings))
+    for block in sorted(set(a.blocks) | set(b.blocks)):
+        na, nb = _n_out(a, block), _n_out(b, block)
+        if na == nb:
+            continue
+        # the crossing multiplier is the one nearest the circle on the unstable side
+        after = b if nb > na else a
+        lam = _nearest(after.multipliers, after.blocks, block)
+        kind = _crossing_kind(lam)
+        if kind == "branch_point" and fold:
+            continue  # a real multiplier through +1 at a fold is the fold itself
+        la = _nearest(a.multipliers, a.blocks, block, kind)
+        lb = _nearest(b.multipliers, b.blocks, block, kind)
+        sp_ = None
+        if la is not None and lb is not None and (abs(la) - 1.0) * (abs(lb) - 1.0) < 0:
+            sp_ = _locate_crossing(st, za, zb, abs(la) - 1.0, abs(lb) - 1.0, kind, block, settings)
+        if sp_ is None:  # not bracketed by one multiplier: report at the nearer point
+            near = a if abs(abs(la or 0) - 1) < abs(abs(lb or 0) - 1) else b
+            sp_ = SpecialPoint(kind, near.orbit, near.multipliers, lam, st.free, block)
+            sp_.located = False
+        found.append(sp_)
+    return found
+
+
+def _point_on_chord(st: _Stepper, za, zb, sigma):
+    chord = zb - za
+    z_pred = za + sigma * chord
+    z, _, _ = st.correct(z_pred, chord / math.sqrt(np.dot(st.W * chord, chord)))
+    return z
+
+
+def _illinois(fun, fa, fb, tol_p, za, zb, max_iter=40):
+    """Root of fun(sigma) on [0, 1] given f(0) = fa, f(1) = fb (opposite signs)."""
+    s0, s1, f0, f1 = 0.0, 1.0, fa, fb
+    side = 0
+    best = None
+    span = abs(zb[-1] - za[-1])
+    for _ in range(max_iter):
+        s = s1 - f1 * (s1 - s0) / (f1 - f0) if f1 != f0 else 0.5 * (s0 + s1)
+        if not 0.0 < s < 1.0 or not math.isfinite(s):
+            s = 0.5 * (s0 + s1)
+        fs, payload = fun(s)
+        best = payload
+        if fs == 0.0 or abs(s1 - s0) * span < tol_p:
+            break
+        if fs * f1 < 0:
+            s0, f0 = s1, f1
+            side = 0
+        else:
+            f0 = f0 * 0.5 if side == -1 else f0
+            side = -1
+        s1, f1 = s, fs
+        if abs(fs) < 1e-13:
+            break
+    return best
+
+
+def _locate_crossing(st, za, zb, fa, fb, kind, block, settings):
+    def fun(sigma):
+        z = _point_on_chord(st, za, zb, sigma)
+        orb = st.system.orbit(z)
+        mults, blocks, _ = stability(orb)
+        lam = _nearest(mults, blocks, block, kind)
+        if lam is None:
+            return float("nan"), None
+        return abs(lam) - 1.0, (orb, mults, lam)
+    try:
+        res = _illinois(fun, fa, fb, settings.locate_tol, za, zb)
+    except ConvergenceError:
+        return None
+    if res is None:
+        return None
+    orb, mults, lam = res
+    return SpecialPoint(kind, orb, mults, lam, st.free, block)
+
+
+def _locate_fold(st, za, zb, ta, settings):
+    def fun(sigma):
+        z = _point_on_chord(st, za, zb, sigma)
+        t = st.tangent(z, ta)
+        orb = st.system.orbit(z)
+        return t[-1], orb
+    fa = ta[-1]
+    tb = st.tangent(zb, ta)
+    orb = _illinois(fun, fa, tb[-1], settings.locate_tol, za, zb)
+    mults, blocks, _ = stability(orb)
+    lam = complex(mults[np.argmin(np.abs(mults - 1.0))]) if mults.size else 1.0 + 0j
+    return SpecialPoint("fold", orb, mults, lam, st.free, "full")

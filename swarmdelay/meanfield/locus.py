@@ -1,0 +1,205 @@
+"""Two-parameter continuation of torus (Neimark-Sacker) points in (a, tau).
+
+The torus points the mean field has in the ranges studied are those of circles
+(:mod:`.circle_families`): a complex pair of exponents of the co-rotating frame crosses
+the imaginary axis, ``Re mu = 0``, so the circle's multipliers ``exp(mu T)`` cross the
+unit circle at a non-real value. A torus point is continued in a by a predictor (linear
+extrapolation of tau and w from the last two points) and a corrector: at fixed a the
+secant method on ``tau -> Re mu(tau)``, where at each tau the circle is re-solved near
+the predicted w and the critical exponent mu is followed by Newton's method on
+``det Delta(mu) = 0`` from its previous value. The first a value is scanned in full
+(:func:`~.circle_families.circle_families`) to find every torus point in the tau range.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .characteristic import newton_root
+from .circle_families import circle_families
+from .circles import CircularOrbit, circle_equation, _rho_of
+from .params import MeanFieldParams
+
+from scipy.optimize import brentq
+
+
+@dataclass
+class LocusPoint:
+    a: float
+    tau: float
+    eps: float
+    k: float | None
+    omega: float
+    rho: float
+    exponent: complex
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / self.omega
+
+    @property
+    def multiplier(self) -> complex:
+        return complex(np.exp(self.exponent * self.period))
+
+    def orbit(self) -> CircularOrbit:
+        return CircularOrbit(MeanFieldParams(self.a, self.tau, self.eps, self.k), self.omega, self.rho)
+
+    def to_dict(self) -> dict:
+        lam = self.multiplier
+        return {"a": self.a, "tau": self.tau, "eps": self.eps, "k": self.k, "family": "circle",
+                "period": self.period, "omega": self.omega, "amplitude": self.rho,
+                "exponent": [self.exponent.real, self.exponent.imag],
+                "critical_multiplier": [lam.real, lam.imag]}
+
+
+@dataclass
+class LocusCurve:
+    """One curve of torus points, in the order of the a values."""
+
+    points: list[LocusPoint] = field(default_factory=list)
+    message: str = ""
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.array([p.a for p in self.points])
+
+    @property
+    def tau(self) -> np.ndarray:
+        return np.array([p.tau for p in self.points])
+
+
+def _circle_near(params: MeanFieldParams, w0: float, rel: float = 0.02) -> CircularOrbit | None:
+    f = lambda w: float(circle_equation(params, w))  # noqa: E731
+    grid = w0 * (1.0 + rel * np.linspace(-1.0, 1.0, 21))
+    vals = circle_equation(params, grid)
+    best = None
+    for i in range(grid.size - 1):
+        if np.isfinite(vals[i]) and np.isfinite(vals[i + 1]) and vals[i] * vals[i + 1] <= 0:
+            w = brentq(f, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15)
+            if best is None or abs(w - w0) < abs(best - w0):
+                best = w
+    if best is None:
+        return None
+    orb = CircularOrbit(params, float(best), float(_rho_of(best, params.tau)))
+    if params.k is None and not orb.distance > params.eps:
+        return None
+    return orb
+
+
+def _correct(params: MeanFieldParams, tau0: float, w0: float, mu0: complex,
+             tol: float = 1e-12, max_iter: int = 30):
+    """Torus point at fixed a near (tau0, w0) with the exponent followed from mu0."""
+    state = {"w": w0, "mu": mu0}
+
+    def g(tau):
+        orb = _circle_near(params.replace(tau=tau), state["w"])
+        if orb is None:
+            return None
+        mu, ok = newton_root(orb.characteristic_matrix, state["mu"])
+        if not ok or abs(mu - state["mu"]) > 0.2 * max(1.0, abs(state["mu"])):
+            return None
+        state["w"], state["mu"] = orb.omega, mu
+        return mu.real, orb, mu
+    t0 = tau0
+    r0 = g(t0)
+    if r0 is None:
+        return None
+    t1 = t0 * (1.0 + 1e-4)
+    r1 = g(t1)
+    if r1 is None:
+        return None
+    for _ in range(max_iter):
+        f0, f1 = r0[0], r1[0]
+        if f1 == f0:
+            break
+        t2 = t1 - f1 * (t1 - t0) / (f1 - f0)
+        r2 = g(t2)
+        if r2 is None:
+            return None
+        t0, r0, t1, r1 = t1, r1, t2, r2
+        if abs(t1 - t0) < tol * max(1.0, abs(t1)):
+            break
+    f, orb, mu = r1
+    if abs(f) > 1e-9:
+        return None
+    return t1, orb, mu
+
+
+def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
+                progress: Callable[[int, int], None] | None = None) -> list[LocusCurve]:
+    """Curves of torus points of circles over ``a_values`` (increasing or decreasing).
+
+    Parameters
+    ----------
+    base : MeanFieldParams
+        eps and k of the locus (a and tau are varied).
+    a_values : sequence of float
+    tau_range : (low, high)
+        Delays scanned for torus points at the first a value.
+    progress : callable(done, total), optional
+    """
+    a_values = [float(a) for a in a_values]
+    total = len(a_values)
+    fams = circle_families(base.replace(a=a_values[0]), "tau", tau_range)
+    curves: list[LocusCurve] = []
+    for fam in fams:
+        for sp in fam.special:
+            if sp.kind != "torus":
+                continue
+            o = sp.orbit
+            if any(abs(c.points[0].tau - o.params.tau) < 1e-8 for c in curves):
+                continue
+            c = LocusCurve([LocusPoint(o.params.a, o.params.tau, o.params.eps, o.params.k,
+                                       o.omega, o.rho, sp.exponent)])
+            curves.append(c)
+    if progress:
+        progress(1, total)
+    for j, a in enumerate(a_values[1:], start=1):
+        for c in curves:
+            if not c.message:
+                _advance(c, base, a, tau_range)
+        if progress:
+            progress(j + 1, total)
+    return curves
+
+
+def _predict(hist: list[LocusPoint], a: float):
+    last = hist[-1]
+    if len(hist) < 2:
+        return last.tau, last.omega, last.exponent
+    prev = hist[-2]
+    s = (a - last.a) / (last.a - prev.a)
+    return (last.tau + s * (last.tau - prev.tau), last.omega + s * (last.omega - prev.omega),
+            last.exponent + s * (last.exponent - prev.exponent))
+
+
+def _advance(curve: LocusCurve, base: MeanFieldParams, a_target: float,
+             tau_range, max_halvings: int = 8) -> None:
+    """Move the curve to a = a_target, halving the step in a when the corrector fails
+    (the intermediate points serve as predictors only)."""
+    hist = list(curve.points[-2:])
+    a_now = hist[-1].a
+    step = a_target - a_now
+    halvings = 0
+    while abs(a_target - a_now) > 1e-14:
+        a = a_now + step if abs(step) < abs(a_target - a_now) else a_target
+        tau_p, w_p, mu_p = _predict(hist, a)
+        res = _correct(base.replace(a=a), tau_p, w_p, mu_p)
+        if res is None:
+            halvings += 1
+            if halvings > max_halvings:
+                curve.message = f"lost at a={a:g}"
+                return
+            step *= 0.5
+            continue
+        tau, orb, mu = res
+        if not tau_range[0] <= tau <= tau_range[1]:
+            curve.message = f"left the tau range at a={a:g}"
+            return
+        pt = LocusPoint(a, tau, base.eps, base.k, orb.omega, orb.rho, mu)
+        hist = (hist + [pt])[-2:]
+        a_now = a
+    curve.points.append(hist[-1])
