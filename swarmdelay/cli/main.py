@@ -13,7 +13,7 @@ import importlib
 import sys
 
 #: subcommand modules, in the order ``swarm --help`` lists them
-SUBCOMMANDS = ("simulate",)
+SUBCOMMANDS = ("simulate", "meanfield")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -63,13 +63,10 @@ def lagrange(m: int, x: np.ndarray, derivative: bool = False) -> np.ndarray:
     # l_j'(x) = l_j(x) * sum_{k != j} 1/(x - xi_k), evaluated by the product rule; at a
     # node use the differentiation matrix of the nodes instead
     dmat = _diff_matrix(m)
-    der = np.empty_like(val)
-    for p in range(x.size):
-        if hit[p]:
-            der[p] = dmat[np.argmax(exact[p])]
-        else:
-            inv = 1.0 / (x[p] - xi)
-            der[p] = val[p] * (inv.sum() - inv)
+    inv = 1.0 / diff                                 # diff has 1 at exact hits
+    der = val * (inv.sum(axis=1, keepdims=True) - inv)
+    if np.any(hit):
+        der[hit] = dmat[np.argmax(exact[hit], axis=1)]
     return der
 
 

@@ -171,7 +171,7 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
                    settings: ContinuationSettings | None = None,
                    collocation: CollocationSettings | None = None,
                    progress: Callable[[BranchPoint], None] | None = None,
-                   locate: bool = True) -> Branch:
+                   locate: bool = True, max_period: float = 200.0) -> Branch:
     """Follow the family of ``orbit`` in parameter ``free`` within ``p_range``.
 
     Parameters
@@ -187,6 +187,9 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
         Called after every accepted point.
     locate : bool
         Locate special points accurately (else only detected, at the nearer point).
+    max_period : float
+        Stop when the period exceeds this (time units): the family then approaches a
+        homoclinic or heteroclinic orbit, whose period is unbounded.
 
     Returns
     -------
@@ -235,6 +238,13 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
         st.system.set_reference(new.orbit)
         if not lo <= z[-1] <= hi:
             branch.message = f"left the range at p={z[-1]:.8g}"
+            break
+        if new.orbit.period > max_period:
+            branch.message = (f"period {new.orbit.period:.4g} > max_period at p={z[-1]:.8g} "
+                              "(approaching a homoclinic/heteroclinic orbit)")
+            break
+        if new.orbit.speed_range[1] - new.orbit.speed_range[0] < 1e-6:
+            branch.message = f"oscillation vanished at p={z[-1]:.8g} (an equilibrium)"
             break
         ds = min(ds * (1.3 if iters <= 3 else 1.0), settings.ds_max) if iters <= 4 else ds * 0.7
         steps_since_adapt += 1

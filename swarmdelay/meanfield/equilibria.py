@@ -128,7 +128,7 @@ def translating_states(params: MeanFieldParams, count: int = 8,
         grid = np.unique(np.concatenate([
             np.linspace(1e-9, 1.0, n_grid),
             np.clip((eps + np.linspace(-30.0, 30.0, 4001) / k) / tau, 1e-9, 1.0)]))
-        vals = np.array([f(s) for s in grid])
+        vals = 1.0 - grid * grid - a * tau * heaviside(grid * tau - eps, k)
         for i in np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0)[0]:
             if vals[i] == 0.0 and i > 0 and vals[i - 1] == 0.0:
                 continue
@@ -142,4 +142,96 @@ def translating_states(params: MeanFieldParams, count: int = 8,
         along = _scalar_roots(1.0 - 3.0 * s * s, h + hp * s * tau, a, tau, count)
         across = _scalar_roots(1.0 - s * s, h, a, tau, count)
         out.append(TranslatingState(params, s, h, along, across))
+    return out
+
+
+@dataclass(frozen=True)
+class EquilibriumHopf:
+    """A Hopf point of the rest state or of a translating state (``family``), with the
+    frequency w of the critical pair (period 2 pi / w of the bifurcating oscillation)."""
+
+    family: str
+    params: MeanFieldParams
+    omega: float
+    speed: float
+    exponents: np.ndarray
+
+    def to_dict(self) -> dict:
+        p = self.params
+        return {"kind": "hopf", "family": self.family, "a": p.a, "tau": p.tau, "eps": p.eps,
+                "k": p.k, "period": 2.0 * math.pi / self.omega, "omega": self.omega,
+                "speed": self.speed, "multipliers": [],
+                "exponents": [[complex(m).real, complex(m).imag] for m in self.exponents]}
+
+
+def rest_hopf_points(base: MeanFieldParams, tau_range: tuple[float, float]) -> list[EquilibriumHopf]:
+    """Hopf points of the rest state (closed form, every branch n) with tau in range."""
+    h0 = rest_coupling(base)
+    out = []
+    n = 0
+    while True:
+        tau = rest_hopf_tau(base.a, h0, n)
+        if not math.isfinite(tau) or tau > tau_range[1]:
+            break
+        if tau >= tau_range[0]:
+            p = base.replace(tau=tau)
+            out.append(EquilibriumHopf("rest", p, rest_hopf_frequency(base.a, h0), 0.0,
+                                       rest_exponents(p)))
+        n += 1
+    return out
+
+
+def _critical_pair(state: TranslatingState) -> complex | None:
+    along, _ = state.nontrivial()
+    cands = [m for m in along if m.imag > 1e-9]
+    return max(cands, key=lambda m: m.real) if cands else None
+
+
+def translating_hopf_points(base: MeanFieldParams, tau_range: tuple[float, float],
+                            n: int = 120, tol: float = 1e-11) -> list[EquilibriumHopf]:
+    """Hopf points (complex pair along the motion crossing Re lambda = 0) of translating
+    states over tau in range: translating states on a grid, joined by nearest speed, the
+    crossing located by the secant method on Re lambda (states re-solved near the
+    interpolated speed). These are where galloping orbits are born."""
+    taus = np.linspace(tau_range[0], tau_range[1], n)
+    per = [translating_states(base.replace(tau=t), count=8, n_grid=4000) for t in taus]
+    out = []
+    for j in range(n - 1):
+        for s0 in per[j]:
+            if not per[j + 1]:
+                continue
+            s1 = min(per[j + 1], key=lambda s: abs(s.speed - s0.speed))
+            if abs(s1.speed - s0.speed) > 0.5 * max(s0.speed, 0.02):
+                continue
+            m0, m1 = _critical_pair(s0), _critical_pair(s1)
+            if m0 is None or m1 is None or m0.real * m1.real > 0:
+                continue
+
+            def g(tau, guess):
+                states = translating_states(base.replace(tau=tau), count=8, n_grid=4000)
+                if not states:
+                    return None
+                st = min(states, key=lambda s: abs(s.speed - guess))
+                m = _critical_pair(st)
+                return None if m is None else (m.real, st, m)
+            a_, b_ = taus[j], taus[j + 1]
+            fa, fb = m0.real, m1.real
+            best = None
+            for _ in range(50):
+                c = b_ - fb * (b_ - a_) / (fb - fa)
+                guess = s0.speed + (s1.speed - s0.speed) * (c - taus[j]) / (taus[j + 1] - taus[j])
+                r = g(c, guess)
+                if r is None:
+                    break
+                fc, st, m = r
+                best = (st, m)
+                if fc * fb < 0:
+                    a_, fa = b_, fb
+                b_, fb = c, fc
+                if abs(fc) < 1e-13 or abs(b_ - a_) < tol:
+                    break
+            if best is not None and abs(best[1].real) < 1e-8:
+                st, m = best
+                out.append(EquilibriumHopf("translating", st.params, float(m.imag), st.speed,
+                                           st.exponents_along))
     return out

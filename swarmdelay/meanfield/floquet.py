@@ -197,11 +197,11 @@ def monodromy_matrix(mesh: Mesh, period: float, tau: float, A: np.ndarray,
             rr = np.broadcast_to(rp[hist][:, :, None], (hist.sum(), n, q))
             cc = (q * (G[hist] - G_min))[:, None, None] + np.arange(q)[None, None, :]
             put(rr, np.broadcast_to(cc, rr.shape), blk[hist], (rows0, cols0, vals0))
-    M1 = sp.csc_matrix((np.concatenate(vals1), (np.concatenate(rows1), np.concatenate(cols1))),
+    M1 = sp.csr_matrix((np.concatenate(vals1), (np.concatenate(rows1), np.concatenate(cols1))),
                        shape=(n_Z, n_Z))
     M0 = sp.csr_matrix((np.concatenate(vals0), (np.concatenate(rows0), np.concatenate(cols0))),
                        shape=(n_Z, n_phi)).toarray()
-    Z = -spla.splu(M1).solve(M0)                                   # (n_Z, n_phi)
+    Z = _block_forward_solve(M1, -M0, n * m, L)                    # (n_Z, n_phi)
     mon = np.zeros((n_phi, n_phi))
     for G in range(G_min, 1):
         src = G + Lm
@@ -212,6 +212,24 @@ def monodromy_matrix(mesh: Mesh, period: float, tau: float, A: np.ndarray,
             mon[row: row + q, q * (src - G_min): q * (src - G_min) + q] = np.eye(q)
     mon[q * n_hist:] = Z[(Lm - 1) * n + q: Lm * n]
     return mon
+
+
+def _block_forward_solve(M1: sp.csr_matrix, rhs: np.ndarray, block: int, L: int) -> np.ndarray:
+    """Solve M1 Z = rhs when M1 is block lower triangular in time.
+
+    Delayed arguments lie in the past, so the equations of mesh interval i involve only
+    the unknowns of intervals j <= i: forward substitution interval by interval (each a
+    small dense solve) is far cheaper than a sparse LU with many right-hand sides.
+    """
+    Z = np.zeros_like(rhs)
+    for i in range(L):
+        r0, r1 = i * block, (i + 1) * block
+        rows = M1[r0:r1]
+        b = rhs[r0:r1]
+        if r0 > 0:
+            b = b - rows[:, :r0] @ Z[:r0]
+        Z[r0:r1] = np.linalg.solve(rows[:, r0:r1].toarray(), b)
+    return Z
 
 
 @dataclass(frozen=True)

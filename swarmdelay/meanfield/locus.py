@@ -21,6 +21,7 @@ import numpy as np
 from .characteristic import newton_root
 from .circle_families import circle_families
 from .circles import CircularOrbit, circle_equation, _rho_of
+from .equilibria import _critical_pair, translating_hopf_points, translating_states
 from .params import MeanFieldParams
 
 from scipy.optimize import brentq
@@ -203,3 +204,109 @@ def _advance(curve: LocusCurve, base: MeanFieldParams, a_target: float,
         hist = (hist + [pt])[-2:]
         a_now = a
     curve.points.append(hist[-1])
+
+
+@dataclass
+class HopfLocusPoint:
+    """A Hopf point of a translating state (onset of galloping) at (a, tau)."""
+
+    a: float
+    tau: float
+    eps: float
+    k: float | None
+    speed: float
+    omega: float
+
+    def to_dict(self) -> dict:
+        return {"a": self.a, "tau": self.tau, "eps": self.eps, "k": self.k,
+                "family": "translating", "speed": self.speed, "omega": self.omega,
+                "period": 2.0 * math.pi / self.omega}
+
+
+def _hopf_at(base: MeanFieldParams, a: float, tau0: float, speed0: float, tol: float = 1e-11):
+    """Secant on Re lambda(tau) of the translating state nearest speed0, at fixed a."""
+    par = base.replace(a=a)
+
+    def g(tau):
+        states = translating_states(par.replace(tau=tau), count=8, n_grid=4000)
+        if not states:
+            return None
+        st = min(states, key=lambda s_: abs(s_.speed - speed0))
+        if abs(st.speed - speed0) > 0.5 * max(speed0, 0.02):
+            return None
+        m = _critical_pair(st)
+        return None if m is None else (m.real, st, m)
+    t0, t1 = tau0, tau0 * (1.0 + 1e-3)
+    r0, r1 = g(t0), g(t1)
+    if r0 is None or r1 is None:
+        return None
+    for _ in range(40):
+        if r1[0] == r0[0]:
+            break
+        t2 = t1 - r1[0] * (t1 - t0) / (r1[0] - r0[0])
+        if not t2 > 0:
+            return None
+        r2 = g(t2)
+        if r2 is None:
+            return None
+        t0, r0, t1, r1 = t1, r1, t2, r2
+        if abs(t1 - t0) < tol * max(1.0, t1):
+            break
+    if abs(r1[0]) > 1e-8:
+        return None
+    st, m = r1[1], r1[2]
+    return HopfLocusPoint(a, t1, base.eps, base.k, st.speed, float(m.imag))
+
+
+def hopf_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
+               progress: Callable[[int, int], None] | None = None) -> list[list[HopfLocusPoint]]:
+    """Curves of Hopf points of translating states (onset of galloping) over a_values.
+
+    Found by a scan in tau at the first a (:func:`~.equilibria.translating_hopf_points`),
+    then continued in a with a linear predictor and a secant corrector in tau. Needs a
+    smooth H (for the sharp step the translating state at s tau ~ eps is a sliding
+    state, not differentiable).
+    """
+    a_values = [float(a) for a in a_values]
+    starts = translating_hopf_points(base.replace(a=a_values[0]), tau_range)
+    curves = [[HopfLocusPoint(h.params.a, h.params.tau, h.params.eps, h.params.k, h.speed, h.omega)]
+              for h in starts]
+    done = [False] * len(curves)
+    for j, a in enumerate(a_values[1:], start=1):
+        for c, curve in enumerate(curves):
+            if not done[c]:
+                done[c] = not _advance_hopf(curve, base, a, tau_range)
+        if progress:
+            progress(j + 1, len(a_values))
+    return curves
+
+
+def _advance_hopf(curve: list, base: MeanFieldParams, a_target: float, tau_range,
+                  max_halvings: int = 8) -> bool:
+    hist = curve[-2:]
+    a_now = hist[-1].a
+    step = a_target - a_now
+    halvings = 0
+    while abs(a_target - a_now) > 1e-14:
+        a = a_now + step if abs(step) < abs(a_target - a_now) else a_target
+        last = hist[-1]
+        if len(hist) >= 2:
+            prev = hist[-2]
+            s = (a - last.a) / (last.a - prev.a)
+            tau_p = last.tau + s * (last.tau - prev.tau)
+            sp_p = max(last.speed + s * (last.speed - prev.speed), 1e-4)
+        else:
+            tau_p, sp_p = last.tau, last.speed
+        pt = _hopf_at(base, a, tau_p, sp_p)
+        if pt is None:
+            halvings += 1
+            if halvings > max_halvings:
+                return False
+            step *= 0.5
+            continue
+        if not tau_range[0] <= pt.tau <= tau_range[1]:
+            return False
+        hist = (hist + [pt])[-2:]
+        a_now = a
+    curve.append(hist[-1])
+    return True

@@ -471,6 +471,8 @@ def orbit_from_samples(params: MeanFieldParams, t: np.ndarray, R: np.ndarray, V:
     # crossing times by linear interpolation
     tc = t[up] - vx[up] * (t[up + 1] - t[up]) / (vx[up + 1] - vx[up])
     T = tc[-1] - tc[-2]
+    if np.ptp(V[:, 0]) < 1e-6 * max(1.0, np.abs(V[:, 0]).max()):
+        raise ConvergenceError("the samples do not oscillate (an equilibrium, not an orbit)")
     mesh = Mesh.uniform(settings.intervals, settings.degree)
     ts = tc[-2] + mesh.rep_points() * T
     cols = [np.interp(ts, t, R[:, q]) for q in range(dim)] + [np.interp(ts, t, V[:, q]) for q in range(dim)]
