@@ -128,7 +128,7 @@ def register(sub) -> None:
     b.add_argument("--tau-range", dest="tau_range", default="1.4,9.5", metavar="LOW,HIGH")
     b.add_argument("--families", default="circle,line",
                    help="circle and/or line (line includes galloping); default both")
-    b.add_argument("--seeds", default="6", help="simulations seeding line/galloping families")
+    b.add_argument("--seeds", default="40", help="simulations (evenly spaced in tau) seeding line/galloping families")
     b.add_argument("--intervals", default="80"); b.add_argument("--degree", default="7")
     _add_common(b, f"{DEFAULT_K:g}")
     b.set_defaults(func=run_branch)
@@ -179,6 +179,8 @@ def run_simulate(args) -> int:
     from ..meanfield import SimulationSettings, circle_history, line_history, simulate
     from ..meanfield.analysis import summarize_run
     settings = SimulationSettings(dt=_num("dt", args.dt), t_end=t_end, transient=transient)
+    from ..meanfield.integrate import delay_steps
+    delay_steps(params, settings.dt)  # fail before any output
     if args.history == "circle":
         hist = circle_history(amp, 1.0)
     else:

@@ -130,7 +130,8 @@ def _correct(params: MeanFieldParams, tau0: float, w0: float, mu0: complex,
 
 
 def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
-                progress: Callable[[int, int], None] | None = None) -> list[LocusCurve]:
+                progress: Callable[[int, int], None] | None = None,
+                n_scan: int = 24) -> list[LocusCurve]:
     """Curves of torus points of circles over ``a_values`` (increasing or decreasing).
 
     Parameters
@@ -141,10 +142,12 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     tau_range : (low, high)
         Delays scanned for torus points at the first a value.
     progress : callable(done, total), optional
+    n_scan : int
+        Delays scanned for circles at the first a value.
     """
     a_values = [float(a) for a in a_values]
     total = len(a_values)
-    fams = circle_families(base.replace(a=a_values[0]), "tau", tau_range)
+    fams = circle_families(base.replace(a=a_values[0]), "tau", tau_range, n_scan=n_scan)
     curves: list[LocusCurve] = []
     for fam in fams:
         for sp in fam.special:
