@@ -101,8 +101,8 @@ def _add_common(p: argparse.ArgumentParser, k_default: str) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("meanfield", help="mean-field delay equation: simulate, orbits, Floquet, bifurcations",
-                       description=__doc__.split("\n\n")[0] + " Actions: simulate, branch, locus, "
-                       "equilibria, floquet.")
+                       description="The mean-field equation of the paper (Eq. MF_eqn) and its "
+                       "bifurcations: simulate, branch (Fig. 7), locus (Fig. 8), equilibria, floquet.")
     msub = p.add_subparsers(dest="mf_command", metavar="ACTION", required=True)
 
     s = msub.add_parser("simulate", help="integrate the mean field; spectrum and frequencies (Figs. 5-6)",
@@ -252,6 +252,18 @@ def _line_results(base, tau_range, n_seeds, coll, quiet):
     return families, special
 
 
+def _dedupe(special: list[dict]) -> list[dict]:
+    """Sorted by tau; one entry per (kind, family, tau to 1e-6) — a family met from two
+    seeds reports its special points twice."""
+    out = []
+    for d in sorted(special, key=lambda d: d["tau"]):
+        if any(o["kind"] == d["kind"] and o.get("family") == d.get("family")
+               and abs(o["tau"] - d["tau"]) < 1e-6 for o in out):
+            continue
+        out.append(d)
+    return out
+
+
 def run_branch(args) -> int:
     from ..errors import ParameterError
     a = _num("a", args.a)
@@ -288,7 +300,7 @@ def run_branch(args) -> int:
         if "line" in fams_wanted and k is not None:
             f_, s_ = _line_results(base, tau_range, n_seeds, coll, args.quiet)
             families += f_; special += s_
-        special.sort(key=lambda d: d["tau"])
+        special = _dedupe(special)
         results.append({"eps": e, "families": families, "special_points": special})
     wall = time.perf_counter() - start
     out = {"command": "meanfield branch", "a": a, "k": k, "tau_range": list(tau_range),
@@ -299,6 +311,10 @@ def run_branch(args) -> int:
         from ..meanfield.plots import branch_figure
         tag = f"a{a:g}_{'sharp' if k is None else 'k%g' % k}"
         out["plots"].append(str(branch_figure(results, a, k, plots / f"branch_{tag}.png")))
+        if tau_range[1] - tau_range[0] > 2.0:
+            zoom = (tau_range[0], tau_range[0] + 1.2)
+            out["plots"].append(str(branch_figure(results, a, k, plots / f"branch_{tag}_zoom.png",
+                                                  tau_window=zoom)))
     if args.json:
         common.emit_json(out)
     else:

@@ -231,6 +231,13 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
         prev = branch.points[-1]
         if locate:
             branch.special.extend(_detect(st, prev, new, z, z_new, t, t_new, settings))
+            folds = [q.orbit.params for q in branch.special if q.kind == "fold"]
+            if len(folds) >= 2 and abs(getattr(folds[-1], free) - getattr(folds[-2], free)) \
+                    < 1e-3 * max(1.0, abs(getattr(folds[-1], free))):
+                branch.points.append(new)
+                branch.message = (f"folds accumulate at p={z_new[-1]:.8g}: the family snakes towards "
+                                  "a homoclinic orbit (period growing)")
+                break
         branch.points.append(new)
         if progress:
             progress(new)
@@ -293,7 +300,15 @@ def _detect(st: _Stepper, a: BranchPoint, b: BranchPoint, za, zb, ta, tb,
     found = []
     fold = a.tangent_p * b.tangent_p < 0
     if fold:
-        found.append(_locate_fold(st, za, zb, ta, settings))
+        try:
+            found.append(_locate_fold(st, za, zb, ta, settings))
+        except (ConvergenceError, RuntimeError, np.linalg.LinAlgError):
+            near = a if abs(a.tangent_p) < abs(b.tangent_p) else b
+            lam = complex(near.multipliers[np.argmin(np.abs(near.multipliers - 1.0))]) \
+                if near.multipliers.size else 1.0 + 0j
+            sp_ = SpecialPoint("fold", near.orbit, near.multipliers, lam, st.free, "full")
+            sp_.located = False
+            found.append(sp_)
     for block in sorted(set(a.blocks) | set(b.blocks)):
         na, nb = _n_out(a, block), _n_out(b, block)
         if na == nb:
@@ -361,7 +376,7 @@ def _locate_crossing(st, za, zb, fa, fb, kind, block, settings):
         return abs(lam) - 1.0, (orb, mults, lam)
     try:
         res = _illinois(fun, fa, fb, settings.locate_tol, za, zb)
-    except ConvergenceError:
+    except (ConvergenceError, RuntimeError, np.linalg.LinAlgError):
         return None
     if res is None:
         return None

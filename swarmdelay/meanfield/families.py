@@ -82,8 +82,13 @@ def line_families(base: MeanFieldParams, tau_range: tuple[float, float], n_seeds
         kind = orb.kind if orb.kind == "galloping" else "line"
         if log:
             log(f"  seed tau={tau:.4g}: {kind} orbit T={orb.period:.5g}, following it")
-        down = continue_orbit(orb, "tau", tau_range, -1, settings, collocation, max_period=max_period)
-        up = continue_orbit(orb, "tau", tau_range, +1, settings, collocation, max_period=max_period)
+        try:
+            down = continue_orbit(orb, "tau", tau_range, -1, settings, collocation, max_period=max_period)
+            up = continue_orbit(orb, "tau", tau_range, +1, settings, collocation, max_period=max_period)
+        except (ConvergenceError, RuntimeError, np.linalg.LinAlgError) as exc:
+            if log:
+                log(f"  seed tau={tau:.4g}: continuation failed ({exc}); skipped")
+            continue
         br = Branch("tau", down.points[::-1] + up.points[1:], down.special + up.special,
                     f"down: {down.message}; up: {up.message}")
         br.special.sort(key=lambda s: s.orbit.params.tau)

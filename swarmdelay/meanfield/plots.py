@@ -86,9 +86,12 @@ def simulation_figure(run, summary, path: str | Path, window: float = 200.0) -> 
     return path
 
 
-def branch_figure(results: list[dict], a: float, k, path: str | Path, measure: str = "norm") -> Path:
+def branch_figure(results: list[dict], a: float, k, path: str | Path, measure: str = "norm",
+                  tau_window: tuple[float, float] | None = None) -> Path:
     """One panel per eps: ``measure`` of every family against tau, stable points blue,
-    unstable red, special points marked."""
+    unstable red, special points marked. The y range is cut at 1.3 times the largest
+    stable value (small circles approaching a translation grow without bound);
+    ``tau_window`` restricts the tau axis."""
     plt = _plt()
     n = len(results)
     cols = min(n, 2)
@@ -97,6 +100,7 @@ def branch_figure(results: list[dict], a: float, k, path: str | Path, measure: s
     styles = {"circle": "-", "line": "--", "galloping": ":"}
     for ax, res in zip(axs.ravel(), results):
         seen = set()
+        top = 0.0
         for fam in res["families"]:
             pts = fam["points"]
             if not pts:
@@ -104,6 +108,10 @@ def branch_figure(results: list[dict], a: float, k, path: str | Path, measure: s
             tau = np.array([q["tau"] for q in pts])
             val = np.array([q[measure] for q in pts])
             st = np.array([q["stable"] for q in pts])
+            inwin = np.ones(tau.size, bool) if tau_window is None else \
+                (tau >= tau_window[0]) & (tau <= tau_window[1])
+            if np.any(st & inwin):
+                top = max(top, float(val[st & inwin].max()))
             ax.plot(tau, val, styles.get(fam["family"], "-"), color="0.6", lw=0.8, zorder=1)
             for good, col, lab in ((True, "tab:blue", "stable"), (False, "tab:red", "unstable")):
                 m = st == good
@@ -116,6 +124,10 @@ def branch_figure(results: list[dict], a: float, k, path: str | Path, measure: s
             y = sp_.get(measure, sp_.get("norm", 0.0)) or 0.0
             ax.plot(sp_["tau"], y, ls="none", zorder=3, label=lab if lab not in seen else None, **style)
             seen.add(lab)
+        if top > 0:
+            ax.set_ylim(0.0, 1.3 * top)
+        if tau_window is not None:
+            ax.set_xlim(*tau_window)
         ax.set_xlabel("tau (time units)")
         ax.set_ylabel("orbit norm  ||(R - <R>, V)||_2" if measure == "norm" else f"{measure} (length)")
         ax.set_title(f"eps={res['eps']:g}: circle (solid), line (dashed), galloping (dotted)")
