@@ -70,3 +70,18 @@ def test_floquet_and_equilibria_json(swarm_cmd):
     r = _run(swarm_cmd, "equilibria", "--a", "1", "--tau", "1.5", "--eps", "0", "--k", "sharp", "--json")
     d = json.loads(r.stdout)
     assert d["rest"]["hopf_tau"] == pytest.approx(1.5707963267948966)
+
+
+@pytest.mark.slow
+def test_branch_line_families_json(swarm_cmd):
+    """Line orbits followed by collocation: the transverse branch point near tau = 1.9416."""
+    r = _run(swarm_cmd, "branch", "--a", "0.68", "--eps", "0.1", "--k", "100", "--families", "line",
+             "--tau-range", "1.86,2.0", "--seeds", "3", "--json", "-q")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    bps = [s for s in d["special_points"] if s["kind"] == "branch_point"]
+    assert len(bps) == 1 and bps[0]["block"] == "transverse" and bps[0]["family"] == "line"
+    assert bps[0]["tau"] == pytest.approx(1.94160, abs=1e-4)
+    assert {"a", "tau", "eps", "k", "period", "multipliers"} <= set(bps[0])
+    fam = [f for f in d["results"][0]["families"] if f["family"] == "line"][0]
+    assert any(p["stable"] for p in fam["points"]) and not all(p["stable"] for p in fam["points"])

@@ -108,3 +108,15 @@ def test_circle_is_born_at_the_rest_hopf():
     assert c.rho < 1e-2
     assert c.omega == pytest.approx(rest_hopf_frequency(a), rel=1e-4)
     assert circular_orbits(MeanFieldParams(a=a, tau=tau_h - 1e-3, eps=0.0)) == []
+
+
+def test_small_eps_dynamics_depend_on_k_times_eps():
+    """R = eps r maps (eps, k) to (1, k eps) up to O(eps^2) in the self-propulsion: the
+    Hopf of the translating state moves with k eps, not with eps alone."""
+    def tau_hopf(eps, k):
+        hs = translating_hopf_points(MeanFieldParams(a=0.64, tau=1.6, eps=eps, k=k), (1.3, 2.2))
+        assert len(hs) == 1
+        return hs[0].params.tau
+    same_product = abs(tau_hopf(0.01, 1e4) - tau_hopf(0.1, 1e3))
+    same_k = abs(tau_hopf(0.01, 1e3) - tau_hopf(0.1, 1e3))
+    assert same_product < 0.01 < 0.05 < same_k
