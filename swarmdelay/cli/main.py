@@ -13,7 +13,7 @@ import importlib
 import sys
 
 #: subcommand modules, in the order ``swarm --help`` lists them
-SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video")
+SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video", "meanfield")
 
 
 class _Parser(argparse.ArgumentParser):
