@@ -357,12 +357,13 @@ def run_locus(args) -> int:
         base = _params(a_lo, tau_range[0], e, k)
         label = f"locus [{i + 1}/{len(eps_list)}] eps={e:g}"
         common.log(f"meanfield {label}: torus points ({time.perf_counter() - start:.0f}s)", args.quiet)
-        prog = common.Progress(f"  torus eps={e:g}", enabled=not args.quiet)
+        from ._progress import CountProgress
+        prog = CountProgress(f"  torus eps={e:g}", "a value", enabled=not args.quiet)
         for c in torus_locus(base, a_values, tau_range, progress=prog):
             curves.append({"kind": "torus", "family": "circle", "eps": e, "k": k,
                            "message": c.message, "points": [p.to_dict() for p in c.points]})
         if k is not None:
-            prog = common.Progress(f"  hopf eps={e:g}", enabled=not args.quiet)
+            prog = CountProgress(f"  hopf eps={e:g}", "a value", enabled=not args.quiet)
             for c in hopf_locus(base, a_values, tau_range, progress=prog):
                 curves.append({"kind": "hopf", "family": "translating", "eps": e, "k": k,
                                "points": [p.to_dict() for p in c]})
