@@ -36,12 +36,11 @@ Initial history: the swarm is taken to have sat still at its initial positions f
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from .errors import ConfigError, ParameterError
+from .validate import choice, integer, real
 
 INTEGRATORS = ("euler", "heun", "rk4")
 INITIAL_KINDS = ("disc", "ring", "collapsed", "file")
@@ -49,41 +48,6 @@ REPULSION_SCALINGS = ("none", "per_n")
 
 #: Relative tolerance for "tau is a whole number of steps".
 _STEP_TOL = 1e-9
-
-
-def _finite(name: str, value: Any, *, low: float | None = None, low_open: bool = False,
-            high: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, value, "must be a real number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(name, value, "must be finite (not NaN or inf)")
-    if low is not None:
-        if low_open and value <= low:
-            raise ParameterError(name, value, f"must be > {low:g}")
-        if not low_open and value < low:
-            raise ParameterError(name, value, f"must be >= {low:g}")
-    if high is not None and value > high:
-        raise ParameterError(name, value, f"must be <= {high:g}")
-    return value
-
-
-def _integer(name: str, value: Any, *, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ParameterError(name, value, "must be an integer")
-    value = int(value)
-    if value < low:
-        raise ParameterError(name, value, f"must be an integer >= {low}")
-    return value
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ParameterError(name, value, "must be one of " + ", ".join(allowed))
-    return value
 
 
 @dataclass(frozen=True)
@@ -130,27 +94,27 @@ class SwarmParams:
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
-        set_("n_agents", _integer("n_agents", self.n_agents, low=2))
-        set_("a", _finite("a", self.a, low=0.0))
-        set_("tau", _finite("tau", self.tau, low=0.0))
-        set_("eps", _finite("eps", self.eps, low=0.0))
+        set_("n_agents", integer("n_agents", self.n_agents, low=2))
+        set_("a", real("a", self.a, low=0.0))
+        set_("tau", real("tau", self.tau, low=0.0))
+        set_("eps", real("eps", self.eps, low=0.0))
         if self.k is not None:
-            set_("k", _finite("k", self.k, low=0.0, low_open=True))
-        set_("c_r", _finite("c_r", self.c_r, low=0.0))
-        set_("l_r", _finite("l_r", self.l_r, low=0.0, low_open=True))
-        _choice("repulsion_scaling", self.repulsion_scaling, REPULSION_SCALINGS)
+            set_("k", real("k", self.k, low=0.0, low_open=True))
+        set_("c_r", real("c_r", self.c_r, low=0.0))
+        set_("l_r", real("l_r", self.l_r, low=0.0, low_open=True))
+        choice("repulsion_scaling", self.repulsion_scaling, REPULSION_SCALINGS)
         set_("kappa", self._check_kappa(self.kappa))
-        set_("dt", _finite("dt", self.dt, low=0.0, low_open=True))
-        set_("t_end", _finite("t_end", self.t_end, low=0.0, low_open=True))
+        set_("dt", real("dt", self.dt, low=0.0, low_open=True))
+        set_("t_end", real("t_end", self.t_end, low=0.0, low_open=True))
         if self.t_end < self.dt:
             raise ParameterError("t_end", self.t_end, f"must be at least one step dt={self.dt:g}")
-        set_("seed", _integer("seed", self.seed, low=0))
-        _choice("integrator", self.integrator, INTEGRATORS)
-        _choice("initial", self.initial, INITIAL_KINDS)
+        set_("seed", integer("seed", self.seed, low=0))
+        choice("integrator", self.integrator, INTEGRATORS)
+        choice("initial", self.initial, INITIAL_KINDS)
         if self.init_radius is not None:
-            set_("init_radius", _finite("init_radius", self.init_radius, low=0.0, low_open=True))
-        set_("init_speed", _finite("init_speed", self.init_speed, low=0.0))
-        set_("init_noise", _finite("init_noise", self.init_noise, low=0.0))
+            set_("init_radius", real("init_radius", self.init_radius, low=0.0, low_open=True))
+        set_("init_speed", real("init_speed", self.init_speed, low=0.0))
+        set_("init_noise", real("init_noise", self.init_noise, low=0.0))
         if self.initial == "file" and not self.init_file:
             raise ParameterError("init_file", self.init_file,
                                  "a path to an .npz file is required when initial='file'")
@@ -162,12 +126,12 @@ class SwarmParams:
 
     def _check_kappa(self, kappa: Any) -> float | tuple[float, ...]:
         if isinstance(kappa, (list, tuple)) or (hasattr(kappa, "shape") and getattr(kappa, "ndim", 0) == 1):
-            values = tuple(_finite("kappa", float(x), low=0.0, low_open=True) for x in kappa)
+            values = tuple(real("kappa", float(x), low=0.0, low_open=True) for x in kappa)
             if len(values) != self.n_agents:
                 raise ParameterError("kappa", f"<{len(values)} values>",
                                      f"a per-agent kappa needs n_agents={self.n_agents} values")
             return values
-        return _finite("kappa", kappa, low=0.0, low_open=True)
+        return real("kappa", kappa, low=0.0, low_open=True)
 
     # ---- derived quantities -------------------------------------------------------
     @property

@@ -22,38 +22,14 @@ objects (:class:`SimulationSettings`, :class:`CollocationSettings`,
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ParameterError
+from ..validate import integer, real
 
 
-def _real(name: str, value: Any, *, low: float | None = None, low_open: bool = False,
-          high: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, value, "must be a real number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(name, value, "must be finite (not NaN or inf)")
-    if low is not None and (value <= low if low_open else value < low):
-        raise ParameterError(name, value, f"must be {'>' if low_open else '>='} {low:g}")
-    if high is not None and value > high:
-        raise ParameterError(name, value, f"must be <= {high:g}")
-    return value
 
-
-def _int(name: str, value: Any, *, low: int, high: int | None = None) -> int:
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ParameterError(name, value, "must be an integer")
-    value = int(value)
-    if value < low or (high is not None and value > high):
-        allowed = f"must be an integer >= {low}" + ("" if high is None else f" and <= {high}")
-        raise ParameterError(name, value, allowed)
-    return value
 
 
 class _Frozen:
@@ -82,11 +58,11 @@ class MeanFieldParams(_Frozen):
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
-        set_("a", _real("a", self.a, low=0.0))
-        set_("tau", _real("tau", self.tau, low=0.0, low_open=True))
-        set_("eps", _real("eps", self.eps, low=0.0))
+        set_("a", real("a", self.a, low=0.0))
+        set_("tau", real("tau", self.tau, low=0.0, low_open=True))
+        set_("eps", real("eps", self.eps, low=0.0))
         if self.k is not None:
-            set_("k", _real("k", self.k, low=0.0, low_open=True))
+            set_("k", real("k", self.k, low=0.0, low_open=True))
 
     @property
     def sharp(self) -> bool:
@@ -113,9 +89,9 @@ class SimulationSettings(_Frozen):
     transient: float = 1000.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "dt", _real("dt", self.dt, low=0.0, low_open=True))
-        object.__setattr__(self, "t_end", _real("t_end", self.t_end, low=0.0, low_open=True))
-        object.__setattr__(self, "transient", _real("transient", self.transient, low=0.0))
+        object.__setattr__(self, "dt", real("dt", self.dt, low=0.0, low_open=True))
+        object.__setattr__(self, "t_end", real("t_end", self.t_end, low=0.0, low_open=True))
+        object.__setattr__(self, "transient", real("transient", self.transient, low=0.0))
         if self.t_end < self.dt:
             raise ParameterError("t_end", self.t_end, f"must be at least one step dt={self.dt:g}")
         if self.transient >= self.t_end:
@@ -140,12 +116,12 @@ class CollocationSettings(_Frozen):
     max_iter: int = 20
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "intervals", _int("intervals", self.intervals, low=4))
-        object.__setattr__(self, "degree", _int("degree", self.degree, low=1, high=12))
+        object.__setattr__(self, "intervals", integer("intervals", self.intervals, low=4))
+        object.__setattr__(self, "degree", integer("degree", self.degree, low=1, high=12))
         if not isinstance(self.adapt, bool):
             raise ParameterError("adapt", self.adapt, "must be true or false")
-        object.__setattr__(self, "tol", _real("tol", self.tol, low=0.0, low_open=True))
-        object.__setattr__(self, "max_iter", _int("max_iter", self.max_iter, low=1))
+        object.__setattr__(self, "tol", real("tol", self.tol, low=0.0, low_open=True))
+        object.__setattr__(self, "max_iter", integer("max_iter", self.max_iter, low=1))
 
 
 @dataclass(frozen=True)
@@ -166,9 +142,9 @@ class ContinuationSettings(_Frozen):
 
     def __post_init__(self) -> None:
         for name in ("ds", "ds_min", "ds_max", "locate_tol"):
-            object.__setattr__(self, name, _real(name, getattr(self, name), low=0.0, low_open=True))
+            object.__setattr__(self, name, real(name, getattr(self, name), low=0.0, low_open=True))
         if not self.ds_min <= self.ds <= self.ds_max:
             raise ParameterError("ds", self.ds, f"must lie in [ds_min, ds_max] = "
                                  f"[{self.ds_min:g}, {self.ds_max:g}]")
-        object.__setattr__(self, "max_steps", _int("max_steps", self.max_steps, low=1))
-        object.__setattr__(self, "adapt_every", _int("adapt_every", self.adapt_every, low=1))
+        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, low=1))
+        object.__setattr__(self, "adapt_every", integer("adapt_every", self.adapt_every, low=1))
