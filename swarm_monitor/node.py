@@ -16,9 +16,6 @@ in the bag are the message stamps (simulated time).
 """
 from __future__ import annotations
 
-import json
-import time
-from pathlib import Path
 
 import numpy as np
 from nav_msgs.msg import Odometry

@@ -13,7 +13,6 @@ bag, and returns the same :class:`~swarmdelay.simulator.SimulationResult` as
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any, Mapping
 

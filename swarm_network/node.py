@@ -15,7 +15,6 @@ within ``step_timeout`` seconds ends the run with an error naming the missing ag
 """
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np

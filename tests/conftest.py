@@ -1,7 +1,6 @@
 """Shared fixtures. ROS tests get a leased, exclusive ROS_DOMAIN_ID and localhost discovery."""
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 

@@ -4,10 +4,8 @@ The proof that the network node implements the model: for the same configuration
 positions recorded by ``swarm run`` equal those of ``swarm simulate`` at every step.
 """
 import json
-import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from tests_support import children_of, wait_for
 
-from swarm_ros.shm import SHM_DIR, stale_segments
+from swarm_ros.shm import stale_segments
 
 pytestmark = pytest.mark.ros
 

@@ -1,7 +1,6 @@
 """Periodic orbits by collocation: Newton, convergence, consistency with simulation."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

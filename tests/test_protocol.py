@@ -49,7 +49,7 @@ def test_down_round_trip(sharp):
 
 def test_positions_and_state_round_trip():
     rng = np.random.default_rng(2)
-    x, r_now = rng.normal(size=(3, 5, 2)), rng.normal(size=(5, 2))
+    x = rng.normal(size=(3, 5, 2))
     data = wire.encode_down_positions(1, 0, 1, 0, x)
     kind, x2 = wire.decode_down(data, wire.decode_header(data), 5)
     assert kind == "positions" and np.array_equal(x2, x)

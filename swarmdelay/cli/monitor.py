@@ -45,7 +45,6 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     import os
     from ..errors import ConfigError
-    from ..params import SwarmParams
     params, opts = common.resolve(args, OPTIONS)
     record_every = opts["record_every"]
     if args.params_from:

@@ -86,7 +86,6 @@ def _diff_matrix(m: int) -> np.ndarray:
 @lru_cache(maxsize=None)
 def mth_derivative_weights(m: int) -> np.ndarray:
     """Weights c_j with ``sum_j c_j u(xi_j) = u^{(m)}`` for a degree-m polynomial on [0,1]."""
-    xi = lobatto_nodes(m)
     # m-th derivative of the Lagrange basis: m! times its leading coefficient
     w = _bary_weights(m)
     from math import factorial

@@ -35,7 +35,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError
-from .floquet import FloquetResult, floquet
+from .floquet import floquet
 from .orbits import ConvergenceError, OrbitSystem, PeriodicOrbit, newton, remesh
 from .params import CollocationSettings, ContinuationSettings
 

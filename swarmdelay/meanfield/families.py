@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from .continuation import Branch, continue_orbit
-from .integrate import delay_steps, line_history, simulate
+from .integrate import line_history, simulate
 from .orbits import ConvergenceError, PeriodicOrbit, orbit_from_samples, solve_orbit
 from .params import CollocationSettings, ContinuationSettings, MeanFieldParams, SimulationSettings
 

@@ -29,7 +29,6 @@ A smooth H (finite k) is required: the Jacobian contains H'.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -424,7 +423,6 @@ def kinks(orbit: PeriodicOrbit, per_interval: int = 6) -> np.ndarray:
     if orbit.dim != 1:
         return np.zeros(0)
     mesh = orbit.mesh
-    n = mesh.intervals * per_interval
     s = np.concatenate([mesh.points[:-1, None] + mesh.widths[:, None]
                         * (np.arange(per_interval) / per_interval)[None, :]]).ravel()
     s = np.append(s, 1.0)

@@ -12,7 +12,6 @@ collocation monodromy.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
