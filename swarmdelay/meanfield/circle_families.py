@@ -249,19 +249,17 @@ def _on_chord(base, free, a: CirclePoint, b: CirclePoint, s: float):
     return x
 
 
-def _locate_crossing(base, free, a, b, kind, tol=1e-13):
-    def g(s):
-        x = _on_chord(base, free, a, b, s)
-        if x is None:
-            return float("nan"), None
-        pt = _point(base, free, x, a.tangent)
-        mu = pt.critical(kind)
-        return (float("nan"), None) if mu is None else (mu.real, (pt, mu))
-    s0, s1 = 0.0, 1.0
-    f0, f1 = a.critical(kind).real, b.critical(kind).real
-    best = None
+def _illinois(g, f0: float, f1: float, scale: float, tol: float, max_iter: int = 80):
+    """Root of g on the chord parameter s in (0, 1) by the Illinois secant method.
+
+    ``g(s)`` returns ``(value, payload)``; a non-finite value ends the search. ``f0``,
+    ``f1`` are the values at s = 0, 1 (of opposite sign); the search stops when the value
+    is 0 to 1e-14 or the bracket, times ``scale``, is below ``tol``. Returns the payload of
+    the last point evaluated (None if none could be).
+    """
+    s0, s1, best = 0.0, 1.0, None
     side = 0
-    for _ in range(80):
+    for _ in range(max_iter):
         s = s1 - f1 * (s1 - s0) / (f1 - f0) if f1 != f0 else 0.5 * (s0 + s1)
         if not 0.0 < s < 1.0:
             s = 0.5 * (s0 + s1)
@@ -277,8 +275,20 @@ def _locate_crossing(base, free, a, b, kind, tol=1e-13):
                 f0 *= 0.5
             side = -1
         s1, f1 = s, fs
-        if abs(fs) < 1e-14 or abs(s1 - s0) * abs(b.p - a.p) < tol:
+        if abs(fs) < 1e-14 or abs(s1 - s0) * scale < tol:
             break
+    return best
+
+
+def _locate_crossing(base, free, a, b, kind, tol=1e-13):
+    def g(s):
+        x = _on_chord(base, free, a, b, s)
+        if x is None:
+            return float("nan"), None
+        pt = _point(base, free, x, a.tangent)
+        mu = pt.critical(kind)
+        return (float("nan"), None) if mu is None else (mu.real, (pt, mu))
+    best = _illinois(g, a.critical(kind).real, b.critical(kind).real, abs(b.p - a.p), tol)
     if best is None:
         return None
     pt, mu = best
@@ -295,28 +305,11 @@ def _locate_fold(base, free, a, b, tol=1e-13):
     """dp/ds = 0 on the curve, i.e. dF/dw = 0: secant on dF/dw along the chord."""
     xa = np.array([a.orbit.omega, a.p])
     xb = np.array([b.orbit.omega, b.p])
-    fa, fb = _F_w(base, free, xa), _F_w(base, free, xb)
-    s0, s1, best = 0.0, 1.0, None
-    side = 0
-    for _ in range(80):
-        s_ = s1 - fb * (s1 - s0) / (fb - fa) if fb != fa else 0.5 * (s0 + s1)
-        if not 0.0 < s_ < 1.0:
-            s_ = 0.5 * (s0 + s1)
-        x = _on_chord(base, free, a, b, s_)
-        if x is None:
-            break
-        fs = _F_w(base, free, x)
-        best = x
-        if fs * fb < 0:
-            s0, fa = s1, fb
-            side = 0
-        else:
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        s1, fb = s_, fs
-        if abs(s1 - s0) * np.linalg.norm(xb - xa) < tol:
-            break
+
+    def g(s):
+        x = _on_chord(base, free, a, b, s)
+        return (float("nan"), None) if x is None else (_F_w(base, free, x), x)
+    best = _illinois(g, _F_w(base, free, xa), _F_w(base, free, xb), float(np.linalg.norm(xb - xa)), tol)
     if best is None:
         best = xa if abs(a.tangent[1]) < abs(b.tangent[1]) else xb
     pt = _point(base, free, best, a.tangent)
