@@ -42,6 +42,17 @@ def _weight(dx: float, dy: float, eps: float, k: float) -> float:
     return math.atan(k * (math.sqrt(d2) - eps)) / math.pi + 0.5
 
 
+@njit(cache=True, inline="always")
+def _repulsion(dx: float, dy: float, l_r: float):
+    """exp(-d/l_r) (dx, dy)/d for the pair at offset (dx, dy) = r_i - r_j; 0 when d = 0.
+    One function for the simulator's and the agents' kernels, so both add the same bits."""
+    d = math.sqrt(dx * dx + dy * dy)
+    if d > 0.0:
+        w = math.exp(-d / l_r) / d
+        return w * dx, w * dy
+    return 0.0, 0.0
+
+
 @njit(cache=True)
 def _coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, k, l_r, with_repulsion,
                    attr, rep, hsum):
@@ -67,13 +78,9 @@ def _coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, k, l_r, with_repulsi
             ax += xi - (h * xd + (1.0 - h) * xn)
             ay += yi - (h * yd + (1.0 - h) * yn)
             if with_repulsion:
-                dx = xi - xn
-                dy = yi - yn
-                d = math.sqrt(dx * dx + dy * dy)
-                if d > 0.0:
-                    w = math.exp(-d / l_r) / d
-                    px += w * dx
-                    py += w * dy
+                rx, ry = _repulsion(xi - xn, yi - yn, l_r)
+                px += rx
+                py += ry
         attr[g, 0] = ax
         attr[g, 1] = ay
         rep[g, 0] = px
@@ -188,13 +195,9 @@ def _agent_sums(r_recv, recv_idx, h, r_delayed, x, r_now, use_x, l_r, with_repul
                 ax += xi - (hh * r_delayed[j, 0] + (1.0 - hh) * xn)
                 ay += yi - (hh * r_delayed[j, 1] + (1.0 - hh) * yn)
             if with_repulsion:
-                dx = xi - xn
-                dy = yi - yn
-                d = math.sqrt(dx * dx + dy * dy)
-                if d > 0.0:
-                    w = math.exp(-d / l_r) / d
-                    px += w * dx
-                    py += w * dy
+                rx, ry = _repulsion(xi - xn, yi - yn, l_r)
+                px += rx
+                py += ry
         attr[g, 0] = ax
         attr[g, 1] = ay
         rep[g, 0] = px
