@@ -34,8 +34,10 @@ from .bag import DURATION_INFINITE, QosProfile
 from .bagread import BagContents
 
 CLOCK_TOPIC = contract.CLOCK[0]
-#: longest wait (s) for reliable subscribers to acknowledge, at ``rate=0``
-ACK_TIMEOUT = 2.0
+#: longest wait (s) for reliable subscribers to acknowledge, at ``rate=0``: "as fast as
+#: the subscribers take them" means waiting for a slow one (2 s was too short for a
+#: monitor on a loaded machine: the writer went on and overwrote unacknowledged samples)
+ACK_TIMEOUT = 30.0
 #: keep-last depth of the replay publishers (at least): rosbag2's player, too, offers the
 #: recorded reliability/durability/deadline/liveliness but its own history
 REPLAY_DEPTH = 1000
@@ -159,9 +161,9 @@ class BagPlayer:
                           if p.qos_profile.reliability.name == "RELIABLE"]
         # as fast as possible, a reliable keep-last writer would discard samples not yet
         # acknowledged once ``depth`` newer ones are queued: wait for the acknowledgements
-        # every ``depth`` messages instead (paced replays never need it; there a wait would
+        # every ``depth/2`` messages instead (paced replays never need it; there a wait would
         # only turn into a catch-up burst)
-        self._ack_every = ({t: self.publishers[t].qos_profile.depth for t in self._reliable}
+        self._ack_every = ({t: max(1, self.publishers[t].qos_profile.depth // 2) for t in self._reliable}
                            if opts.rate == 0 else {})
         self._since_ack = {t: 0 for t in self._ack_every}
 
@@ -172,7 +174,10 @@ class BagPlayer:
         self._since_ack[topic] += 1
         if self._since_ack[topic] >= every:
             from rclpy.duration import Duration
-            self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            if not self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT)):
+                self.node.get_logger().warning(
+                    f"{topic}: a subscriber did not acknowledge within {ACK_TIMEOUT:g} s; "
+                    "it may miss messages", throttle_duration_sec=10.0)
             self._since_ack[topic] = 0
 
     def drain(self, timeout: float = 5.0) -> bool:

@@ -35,7 +35,7 @@ def test_replayed_run_gives_the_same_com_crossings_and_summary(swarm_cmd, tmp_pa
             mon.kill()
     assert mon.returncode == 0, err
     replayed = json.loads(out)
-    assert replayed["steps_received"] == 4001 and replayed["rejected_messages"] == 0
+    assert replayed["steps_received"] == 4001 and replayed["rejected_messages"] == 0, (err[-2000:], rep.stderr[-2000:])
     # the same Poincaré points as the original run's monitor recorded
     got = np.array(replayed["crossings"])
     # (the bag keeps crossing times as integer-nanosecond stamps)
