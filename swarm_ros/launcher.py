@@ -185,6 +185,10 @@ def child_env(base: dict, domain_id: int, discovery_range: str = "LOCALHOST",
     if static_peers:
         env["ROS_STATIC_PEERS"] = static_peers
     env["PYTHONUNBUFFERED"] = "1"
+    # glibc raises its mmap threshold each time a large block is freed, after which the
+    # monitor's periodic analysis temporaries come from the heap and fragment it: resident
+    # memory crept up over long runs. A fixed threshold keeps them mmapped and returned.
+    env.setdefault("MALLOC_MMAP_THRESHOLD_", "131072")
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     return env
 
