@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .heaviside import smooth_h
+
 __all__ = ["coupling_sums", "delivery_weights", "delivered_positions",
            "agent_sums_from_branches", "agent_sums_from_positions", "k_code"]
 
@@ -39,7 +41,7 @@ def _weight(dx: float, dy: float, eps: float, k: float) -> float:
     d2 = dx * dx + dy * dy
     if k <= 0.0:
         return 1.0 if d2 > eps * eps else 0.0
-    return math.atan(k * (math.sqrt(d2) - eps)) / math.pi + 0.5
+    return smooth_h(math.sqrt(d2) - eps, k)
 
 
 @njit(cache=True, inline="always")

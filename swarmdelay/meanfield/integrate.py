@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
+from ..heaviside import smooth_h
 from .params import MeanFieldParams, SimulationSettings
 
 _STEP_TOL = 1e-9
@@ -35,7 +36,7 @@ _STEP_TOL = 1e-9
 def _h(x, k):
     if k <= 0.0:
         return 1.0 if x > 0.0 else 0.0
-    return math.atan(k * x) / math.pi + 0.5
+    return smooth_h(x, k)
 
 
 @njit(cache=True)

@@ -20,31 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..heaviside import heaviside, heaviside_prime, heaviside_prime2
 from .params import MeanFieldParams
 
-
-def heaviside(x, k: float | None):
-    """H(x): ``arctan(k x)/pi + 1/2`` for finite k, the step ``x > 0`` for k = None."""
-    x = np.asarray(x, dtype=float)
-    if k is None:
-        return (x > 0.0).astype(float)
-    return np.arctan(k * x) / np.pi + 0.5
-
-
-def heaviside_prime(x, k: float | None):
-    """dH/dx: ``k / (pi (1 + k^2 x^2))``; zero for the sharp step (see module notes)."""
-    x = np.asarray(x, dtype=float)
-    if k is None:
-        return np.zeros_like(x)
-    return (k / np.pi) / (1.0 + (k * x) ** 2)
-
-
-def heaviside_prime2(x, k: float | None):
-    """d^2H/dx^2 = ``-2 k^3 x / (pi (1 + k^2 x^2)^2)`` (zero for the sharp step)."""
-    x = np.asarray(x, dtype=float)
-    if k is None:
-        return np.zeros_like(x)
-    return -(2.0 * k ** 3 / np.pi) * x / (1.0 + (k * x) ** 2) ** 2
+__all__ = ["heaviside", "heaviside_prime", "heaviside_prime2", "coupling", "coupling_jacobian",
+           "acceleration", "propulsion_jacobian", "variational_blocks"]
 
 
 def coupling(d: np.ndarray, params: MeanFieldParams) -> np.ndarray:
