@@ -16,15 +16,10 @@ from swarm_ros import protocol as wire
 from swarm_ros.settings import RunSettings
 from swarmdelay.kernels import agent_sums_from_branches, agent_sums_from_positions
 from swarmdelay.params import SwarmParams
+from swarmdelay.recording.topics import TABLES_TOPIC, UP_TOPIC, down_topic
 from swarmdelay.stepper import GroupStepper
 
-UP_TOPIC = "/swarm/net/up"
 HELLO_EVERY = 0.5
-TABLES_TOPIC = "/swarm/net/tables"
-
-
-def down_topic(group: int) -> str:
-    return f"/swarm/net/down/g{group}"
 
 
 class AgentGroupNode(Node):

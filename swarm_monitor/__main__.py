@@ -18,7 +18,7 @@ def body(args: argparse.Namespace, ctx) -> int:
     params, settings, layout, _ = read_configuration(ctx, "swarm_monitor")
     recorder = None
     if args.out:
-        from .recorder import SwarmRecorder
+        from swarmdelay.recording.recorder import SwarmRecorder
         recorder = SwarmRecorder(args.out, params, {
             "source": "swarm run" if args.source == "network" else "swarm monitor",
             "layout": layout.describe(), "agents_per_node": layout.agents_per_node,
@@ -49,10 +49,7 @@ def body(args: argparse.Namespace, ctx) -> int:
 
 def _write_outputs(args, node, params, layout, settings, interrupted: bool) -> None:
     if args.trajectory and node.live.steps_done > 0:
-        from swarmdelay.trajectory import save_trajectory
-        from types import SimpleNamespace
-        a = node.live.arrays()
-        save_trajectory(args.trajectory, SimpleNamespace(**a, params=params))
+        node.live.trajectory(params).save(args.trajectory)
     if args.summary:
         summary = dict(node.final_summary or {})
         summary.update({
@@ -62,7 +59,7 @@ def _write_outputs(args, node, params, layout, settings, interrupted: bool) -> N
             "crossings": len(node.live.crossing_times), "dropped_agents": node.dropped,
         })
         tmp = Path(args.summary + ".part")
-        from swarmdelay.cli.common import to_jsonable
+        from swarmdelay.jsonable import to_jsonable
         tmp.write_text(json.dumps(to_jsonable(summary)))
         tmp.replace(args.summary)
 

@@ -9,7 +9,7 @@ Input, one of:
   topics ``/swarm/com`` (every step) and ``/swarm/states`` (every ``record_every``).
 
 Output: ``/swarm/com``, ``/swarm/states``, ``/swarm/poses``, ``/swarm/poincare``,
-``/swarm/status`` (see :mod:`swarm_monitor.topics`), published from the same serialized
+``/swarm/status`` (see :mod:`swarmdelay.recording.topics`), published from the same serialized
 bytes that go into the bag (network source only: on the topics source these topics are
 the input and only ``/swarm/poincare`` and ``/swarm/status`` are published). Log times
 in the bag are the message stamps (simulated time).
@@ -26,12 +26,12 @@ from std_msgs.msg import UInt8MultiArray
 from swarm_ros import protocol as wire
 from swarmdelay.params import SwarmParams
 
-from . import messages as msgs
-from . import topics
-from .live import LiveAnalysis
+from swarmdelay.recording import messages as msgs
+from swarmdelay.recording import topics
+from swarmdelay.recording.recorder import Cadence
+from swarmdelay.recording.topics import ACK_TOPIC, STATE_TOPIC
+from swarmdelay.analysis.live import LiveAnalysis
 
-STATE_TOPIC = "/swarm/net/state"
-ACK_TOPIC = "/swarm/net/ack"
 
 #: acknowledge every this many steps
 ACK_EVERY = 10
@@ -46,7 +46,7 @@ class MonitorNode(Node):
     run_id : protocol run id (network source)
     record_every : keep and record the whole swarm every K steps
     pose_every : publish /swarm/poses every this many steps (a multiple of record_every)
-    recorder : a :class:`~swarm_monitor.recorder.SwarmRecorder` or None (no bag)
+    recorder : a :class:`~swarmdelay.recording.recorder.SwarmRecorder` or None (no bag)
     qos_in, qos_out, qos_lockstep : QoS profiles
     source : "network" or "topics"
     transient : time units discarded by the final summary (None: half the run)
@@ -59,7 +59,7 @@ class MonitorNode(Node):
         self.params = params
         self.run_id = run_id
         self.record_every = record_every
-        self.pose_every = max(record_every, pose_every - pose_every % record_every)
+        self.cadence = Cadence(params.dt, record_every, pose_every)
         self.recorder = recorder
         self.source = source
         self.transient = transient
@@ -69,7 +69,7 @@ class MonitorNode(Node):
         self.rejected = 0
         self.final_summary: dict | None = None
         self._progress = progress
-        self.dropped: list[dict] | None = None   # agents dropped from the run, when
+        self.dropped: list[dict] | None = None   # agents dropped from the run, when any
         self._active = np.ones(params.n_agents, np.uint8)
         out = {}
         if source == "network":
@@ -129,15 +129,8 @@ class MonitorNode(Node):
         t = step * self.params.dt
         if not active.all() and (self.dropped is None or not np.array_equal(active, self._active)):
             self._record_drop(step, t, active)
-        com, comv, new = self.live.add_state(step, r, v, frac, active)
-        self._emit(topics.CLOCK[0], msgs.encode_clock(t), t) if self.recorder is not None else None
-        self._emit(topics.COM[0], msgs.encode_com(t, com, comv, frac), t)
-        if step % self.record_every == 0:
-            self._emit(topics.STATES[0], msgs.encode_states(t, r, v), t)
-        if step % self.pose_every == 0:
-            self._emit(topics.POSES[0], msgs.encode_poses(t, r, v), t)
-        self._crossings(new)
-        self._maybe_status(t)
+        for topic, stamp, payload in self.cadence.step_messages(self.live, step, r, v, frac, active)[2]:
+            self._emit(topic, payload, stamp)
         if step % ACK_EVERY == 0 or step == self.params.n_steps:
             self._ack(step)
         if self._progress is not None:
@@ -198,13 +191,8 @@ class MonitorNode(Node):
 
     # ---- analysis outputs ---------------------------------------------------------------
     def _crossings(self, new) -> None:
-        for tc, val in new:
-            self._emit(topics.POINCARE[0], msgs.encode_point(tc, val), tc)
-
-    def _maybe_status(self, t: float) -> None:
-        summary = self.live.due_status(t)
-        if summary is not None:
-            self._emit(topics.STATUS[0], msgs.encode_status(t, summary), t)
+        for topic, stamp, payload in self.cadence.crossing_messages(new):
+            self._emit(topic, payload, stamp)
 
     def _finish(self, code: int) -> None:
         self.finished = True

@@ -29,9 +29,9 @@ from typing import Callable, Sequence
 
 from swarmdelay.errors import ConfigError, SwarmError
 
-from . import topics as contract
-from .bag import DURATION_INFINITE, QosProfile
-from .bagread import BagContents
+from swarmdelay.recording import topics as contract
+from swarmdelay.recording.bag import DURATION_INFINITE, QosProfile
+from swarmdelay.recording.bagread import BagContents
 
 CLOCK_TOPIC = contract.CLOCK[0]
 #: longest wait (s) for reliable subscribers to acknowledge, at ``rate=0``: "as fast as
@@ -110,7 +110,7 @@ def rclpy_qos(p: QosProfile, min_depth: int = 1):
 
 def message_class(type_name: str):
     """``pkg/msg/Type`` -> the installed Python message class."""
-    from .rosidl import split_type
+    from swarmdelay.recording.rosidl import split_type
     pkg, ns, name = split_type(type_name)
     try:
         return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
@@ -261,7 +261,7 @@ def play_bag(path: str, opts: ReplayOptions, node_name: str = "swarm_replay",
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .bagread import scan_bag
+    from swarmdelay.recording.bagread import scan_bag
     bag = scan_bag(path, topics_wanted=None if opts.topics is None
                    else set(opts.topics) | {CLOCK_TOPIC})
     stop = {"flag": False}

@@ -7,7 +7,7 @@ import sys
 from swarm_ros.process import ParentWatch, read_configuration
 from swarm_ros.qos import CLOCK, LOCKSTEP, monitor_stream
 from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
-from swarmdelay.cli.common import Progress
+from swarmdelay.progress import Progress
 
 from .node import NetworkNode
 

@@ -22,7 +22,6 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt8MultiArray
 
-from swarm_agents.node import TABLES_TOPIC, UP_TOPIC, down_topic
 from swarm_ros import protocol as wire
 from swarm_ros.layout import Layout
 from swarm_ros.settings import RunSettings
@@ -30,11 +29,11 @@ from swarmdelay.initial import InitialState
 from swarmdelay.integrators import TABLEAUX
 from swarmdelay.kernels import delivered_positions, delivery_weights
 from swarmdelay.params import SwarmParams
+from swarmdelay.recording import topics
+from swarmdelay.recording.topics import ACK_TOPIC, STATE_TOPIC, TABLES_TOPIC, UP_TOPIC, down_topic
 from swarmdelay.stepper import NetworkSide
 
-STATE_TOPIC = "/swarm/net/state"
-ACK_TOPIC = "/swarm/net/ack"
-CLOCK_TOPIC = "/clock"
+CLOCK_TOPIC = topics.CLOCK[0]
 
 EXIT_LOST_AGENTS = 3
 

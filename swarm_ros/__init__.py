@@ -1,3 +1,5 @@
-"""ROS 2 glue shared by the emulation's nodes: QoS profiles, parameters, layout, wire
-format and the process runtime. ``protocol`` and ``layout`` are pure; the rest imports
-rclpy."""
+"""ROS 2 glue shared by the emulation's nodes (the adapter layer): wire format
+(``protocol``), QoS profiles, ROS parameters, layout, the process runtime, the launcher,
+``ROS_DOMAIN_ID`` leases (``domains``) and Fast DDS shared-memory cleanup (``shm``).
+``protocol``, ``layout``, ``settings``, ``launcher``, ``domains`` and ``shm`` need no rclpy;
+``qos``, ``rosparams``, ``runtime`` and ``process`` import it."""

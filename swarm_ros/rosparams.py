@@ -13,27 +13,14 @@ from typing import Any
 
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
-from swarmdelay.params import SwarmParams
+from swarmdelay.params import SwarmParams, from_ros_values, ros_value, to_ros_values
 
 from .settings import RunSettings
-
-def _ros_value(name: str, value: Any) -> Any:
-    if name == "k":
-        return 0.0 if value is None else float(value)
-    if name == "init_radius":
-        return 0.0 if value is None else float(value)
-    if name == "init_file":
-        return "" if value is None else str(value)
-    if name == "kappa":
-        return [float(x) for x in value] if isinstance(value, (list, tuple)) else [float(value)]
-    if isinstance(value, float):
-        return float(value)
-    return value
 
 
 def swarm_params_to_ros(params: SwarmParams) -> dict[str, Any]:
     """The ROS parameter values of ``params`` (no None; kappa as a double array)."""
-    return {f.name: _ros_value(f.name, getattr(params, f.name)) for f in fields(SwarmParams)}
+    return to_ros_values(params)
 
 
 def run_settings_to_ros(settings: RunSettings) -> dict[str, Any]:
@@ -63,15 +50,10 @@ def declare_swarm_params(node) -> SwarmParams:
     """Declare the model's parameters on ``node`` and build the validated object."""
     values = {}
     for f in fields(SwarmParams):
-        default = _ros_value(f.name, f.default)
+        default = ros_value(f.name, f.default)
         values[f.name] = _coerce(default, node.declare_parameter(
             f.name, default, _descriptor(f.name, default)).value)
-    values["k"] = None if values["k"] <= 0 else values["k"]
-    values["init_radius"] = None if values["init_radius"] <= 0 else values["init_radius"]
-    values["init_file"] = values["init_file"] or None
-    kappa = list(values["kappa"])
-    values["kappa"] = kappa[0] if len(kappa) == 1 else tuple(kappa)
-    return SwarmParams.from_mapping(values, source=f"ROS parameters of {node.get_name()}")
+    return SwarmParams.from_mapping(from_ros_values(values), source=f"ROS parameters of {node.get_name()}")
 
 
 def declare_run_settings(node) -> RunSettings:

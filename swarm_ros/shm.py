@@ -13,7 +13,7 @@ A process killed with SIGKILL never removes its segment, and port files stay beh
 after clean exits. After a run has ended, :func:`clean_run_files` removes (a) every
 segment created since the run started whose lock nobody holds, and (b) the port files of
 the run's own domain whose lock nobody holds — safe because the domain id was leased to
-this run alone (:mod:`swarmdelay.domains`).
+this run alone (:mod:`swarm_ros.domains`).
 """
 from __future__ import annotations
 

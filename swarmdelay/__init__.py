@@ -8,12 +8,13 @@ from .errors import ConfigError, DataError, ParameterError, SwarmError
 from .params import SwarmParams
 from .initial import InitialState, initial_state
 from .closed_forms import CircularState, collapsed_state, collapsed_states, ring_state
-from .simulator import SimulationResult, Simulator, simulate
+from .simulator import Simulator, simulate
+from .trajectory import Trajectory, load_trajectory, save_trajectory
 
 __all__ = [
     "SwarmError", "ParameterError", "ConfigError", "DataError",
     "SwarmParams", "InitialState", "initial_state",
     "CircularState", "ring_state", "collapsed_state", "collapsed_states",
-    "Simulator", "SimulationResult", "simulate",
+    "Simulator", "simulate", "Trajectory", "load_trajectory", "save_trajectory",
 ]
 __version__ = "0.1.0"

@@ -193,10 +193,28 @@ class SwarmParams:
 PARAM_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SwarmParams))
 
 
+def ros_value(name: str, value: Any) -> Any:
+    """The ROS 2 parameter encoding of field ``name`` (ROS parameters cannot be null, and
+    an array parameter has one element type): sharp H (``k = None``) is ``0.0``, the
+    default ``init_radius`` ``0.0``, no ``init_file`` ``""``, and ``kappa`` a double array."""
+    if name in ("k", "init_radius"):
+        return 0.0 if value is None else float(value)
+    if name == "init_file":
+        return "" if value is None else str(value)
+    if name == "kappa":
+        return [float(x) for x in value] if isinstance(value, (list, tuple)) else [float(value)]
+    return value
+
+
+def to_ros_values(params: "SwarmParams") -> dict[str, Any]:
+    """Every field of ``params`` in the ROS parameter encoding (see :func:`ros_value`)."""
+    return {f.name: ros_value(f.name, getattr(params, f.name)) for f in fields(SwarmParams)}
+
+
 def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
-    """Undo the ROS 2 parameter encoding (ROS parameters cannot be null): ``k <= 0`` is
-    sharp H, ``init_radius <= 0`` the default radius, an empty ``init_file`` none, and a
-    one-element ``kappa`` list a scalar. Other keys pass through unchanged."""
+    """Undo the ROS 2 parameter encoding of :func:`ros_value`: ``k <= 0`` is sharp H,
+    ``init_radius <= 0`` the default radius, an empty ``init_file`` none, and a ``kappa``
+    array a scalar (one element) or a tuple. Other keys pass through unchanged."""
     out = dict(values)
     if isinstance(out.get("k"), (int, float)) and not isinstance(out.get("k"), bool) and out["k"] <= 0:
         out["k"] = None
@@ -204,8 +222,8 @@ def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
         out["init_radius"] = None
     if out.get("init_file") == "":
         out["init_file"] = None
-    if isinstance(out.get("kappa"), list) and len(out["kappa"]) == 1:
-        out["kappa"] = out["kappa"][0]
+    if isinstance(out.get("kappa"), (list, tuple)):
+        out["kappa"] = out["kappa"][0] if len(out["kappa"]) == 1 else tuple(out["kappa"])
     return out
 
 

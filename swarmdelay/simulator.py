@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -10,6 +9,7 @@ import numpy as np
 from .initial import InitialState, initial_state
 from .params import SwarmParams
 from .stepper import GroupStepper, NetworkSide
+from .trajectory import Trajectory
 
 #: progress(step_done, n_steps) — called about every ``progress_every`` steps.
 ProgressFn = Callable[[int, int], None]
@@ -17,43 +17,6 @@ ProgressFn = Callable[[int, int], None]
 #: once its delayed fraction is known (after the next step; the last at the end). The
 #: arrays are the simulator's own and are never modified afterwards (each step makes new).
 ObserverFn = Callable[[int, np.ndarray, np.ndarray, float], None]
-
-
-@dataclass
-class SimulationResult:
-    """A finished run.
-
-    Attributes
-    ----------
-    params : SwarmParams
-    t : (S,) sample times (every ``save_every`` steps, t = 0 included).
-    positions, velocities : (S, N, 2) agent states at those times.
-    com_t : (n_steps + 1,) every grid time.
-    com, com_velocity : (n_steps + 1, 2) centre of mass R(t) and R'(t) at every step.
-    delayed_fraction : (n_steps + 1,) fraction of ordered pairs (i, j != i) delivered
-        delayed at stage 0 of each step (the last entry repeats the one before).
-    wall_time : seconds of wall clock spent stepping.
-    success, message : whether the run completed; why not.
-    """
-
-    params: SwarmParams
-    t: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    com_t: np.ndarray
-    com: np.ndarray
-    com_velocity: np.ndarray
-    delayed_fraction: np.ndarray
-    wall_time: float
-    success: bool = True
-    message: str = "completed"
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def save_every(self) -> int:
-        if len(self.t) < 2:
-            return 1
-        return int(round((self.t[1] - self.t[0]) / self.params.dt))
 
 
 class Simulator:
@@ -94,7 +57,7 @@ class Simulator:
 
     def run(self, n_steps: int | None = None, save_every: int = 1,
             progress: ProgressFn | None = None, progress_every: int = 1000,
-            observer: ObserverFn | None = None) -> SimulationResult:
+            observer: ObserverFn | None = None) -> Trajectory:
         """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``;
         ``observer`` sees every grid state (e.g. to record it as it goes)."""
         p = self.params
@@ -140,7 +103,7 @@ class Simulator:
         n_kept = last // save_every + 1
         if progress is not None:
             progress(last, n_steps)
-        return SimulationResult(
+        return Trajectory(
             params=p,
             t=t0 + p.dt * save_every * np.arange(n_kept),
             positions=pos[:n_kept], velocities=vel[:n_kept],
@@ -149,6 +112,6 @@ class Simulator:
 
 
 def simulate(params: SwarmParams, save_every: int = 1, progress: ProgressFn | None = None,
-             initial: InitialState | None = None) -> SimulationResult:
+             initial: InitialState | None = None) -> Trajectory:
     """Run ``params`` from its initial condition for ``params.t_end``."""
     return Simulator(params, initial).run(save_every=save_every, progress=progress)

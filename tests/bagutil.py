@@ -12,8 +12,8 @@ SAVE_EVERY = 5
 
 
 def record_small(path: Path, save_every: int = SAVE_EVERY, **overrides):
-    """Record a small in-process run; returns (params, SimulationResult, summary)."""
-    from swarm_monitor.recorder import SwarmRecorder, record_simulation
+    """Record a small in-process run; returns (params, Trajectory, summary)."""
+    from swarmdelay.recording.recorder import SwarmRecorder, record_simulation
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     params = SwarmParams(**{**SMALL, **overrides})

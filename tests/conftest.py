@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture
 def ros_domain(monkeypatch):
     """A ROS domain id no other concurrent run uses; set in this process's environment."""
-    from swarmdelay.domains import lease_domain
+    from swarm_ros.domains import lease_domain
     lease = lease_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain_id))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -25,4 +25,4 @@ def ros_domain(monkeypatch):
 def swarm_cmd():
     """argv prefix that runs the installed ``swarm`` command of this interpreter."""
     exe = Path(sys.executable).with_name("swarm")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "swarmdelay.cli.main"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "swarm_cli.main"]

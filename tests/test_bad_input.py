@@ -31,6 +31,9 @@ CASES = [
     ("initial condition of the wrong size", ["simulate", "--n-agents", "5", "--initial", "file", "--init-file", "{d}/small.npz"], "expected (5, 2)"),
     ("output in a missing directory", ["simulate", "--out", "{d}/no/such/dir/x.npz"], "does not exist"),
     ("output that is a directory", ["simulate", "--out", "{d}"], "is a directory"),
+    ("output under a regular file", ["simulate", "--t-end", "1", "--out", "{d}/text.txt/x.npz"], "is a file, not a directory"),
+    ("bag under a regular file", ["simulate", "--t-end", "1", "--bag", "{d}/text.txt/x.mcap"], "is a file, not a directory"),
+    ("output two levels under a regular file", ["simulate", "--t-end", "1", "--out", "{d}/text.txt/a/x.npz"], "is a file, not a directory"),
     ("save_every = 0", ["simulate", "--save-every", "0", "--out", "{out}"], "save_every=0"),
     ("run: negative tau", ["run", "--tau", "-1", "--out", "{out}"], "tau=-1.0"),
     ("run: agents_per_node = 0", ["run", "--agents-per-node", "0"], "agents_per_node=0"),
@@ -38,10 +41,18 @@ CASES = [
     ("run: record_every = 0", ["run", "--record-every", "0"], "record_every=0"),
     ("run: unknown delivery", ["run", "--delivery", "smoke"], "'smoke'"),
     ("run: unwritable bag path", ["run", "--out", "{d}/no/such/dir/r.mcap"], "does not exist"),
+    ("run: bag under a regular file", ["run", "--t-end", "1", "--out", "{d}/text.txt/r.mcap"], "is a file, not a directory"),
+    ("run: trajectory under a regular file", ["run", "--t-end", "1", "--trajectory", "{d}/text.txt/r.npz"], "is a file, not a directory"),
+    ("run: params file under a regular file", ["run", "--write-params", "{d}/text.txt/p.yaml"], "is a file, not a directory"),
     ("run: ROS params file with a bad value", ["run", "{d}/ros_bad.yaml"], "eps=-1.0"),
     ("analyze: missing bag", ["analyze", "{d}/nope.mcap"], "nope.mcap"),
     ("analyze: not an MCAP file", ["analyze", "{d}/text.mcap"], "neither an MCAP bag nor an .npz"),
     ("analyze: empty file", ["analyze", "{d}/empty.mcap"], "empty.mcap"),
+    ("analyze: export under a regular file", ["analyze", "{d}/small_traj.npz", "--export", "{d}/text.txt/x.npz"], "is a file, not a directory"),
+    ("analyze: plots under a regular file", ["analyze", "{d}/small_traj.npz", "--plots", "{d}/text.txt/figs"], "is a file, not a directory"),
+    ("video: output under a regular file", ["video", "{d}/small_traj.npz", "{d}/text.txt/v.gif"], "is a file, not a directory"),
+    ("monitor: bag under a regular file", ["monitor", "--out", "{d}/text.txt/m.mcap"], "is a file, not a directory"),
+    ("meanfield: plots under a regular file", ["meanfield", "simulate", "--t-end", "5", "--plots", "{d}/text.txt/figs"], "is a file, not a directory"),
     ("info: not an MCAP file", ["info", "{d}/text.mcap"], "not an MCAP"),
     ("replay: not an MCAP file", ["replay", "{d}/text.mcap"], "not an MCAP"),
     ("video: missing input", ["video", "{d}/nope.mcap", "{out}.gif"], "nope.mcap"),
@@ -61,6 +72,8 @@ def make_inputs(d: Path) -> None:
     (d / "empty.mcap").write_bytes(b"")
     np.savez(d / "small.npz", positions=np.zeros((3, 2)), velocities=np.zeros((3, 2)))
     (d / "ros_bad.yaml").write_text("/**:\n  ros__parameters:\n    eps: -1.0\n")
+    t = np.arange(40) * 0.1
+    np.savez(d / "small_traj.npz", t=t, positions=np.zeros((40, 3, 2)), velocities=np.ones((40, 3, 2)))
 
 
 def run_case(swarm_cmd: list[str], argv: list[str], d: Path):

@@ -12,8 +12,8 @@ import pytest
 import yaml
 
 from bagutil import SAVE_EVERY, offline_crossings, record_small
-from swarm_monitor import topics
-from swarm_monitor.bag import BagWriter, QosProfile, parse_qos_yaml, qos_yaml
+from swarmdelay.recording import topics
+from swarmdelay.recording.bag import BagWriter, QosProfile, parse_qos_yaml, qos_yaml
 
 SEP = "\n" + "=" * 80 + "\n"
 PRIMS = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -182,7 +182,7 @@ def test_poincare_points_are_the_monitors_live_section(recorded):
     times, points = offline_crossings(result.com_t, result.com_velocity)
     got = sorted((m.log_time, msg.point.x, msg.point.y) for _, ch, m, msg in
                  _reader(path).iter_decoded_messages(topics=[topics.POINCARE[0]]))
-    from swarm_monitor.messages import time_to_ns
+    from swarmdelay.recording.messages import time_to_ns
     assert [g[0] for g in got] == [time_to_ns(t) for t in times]
     assert np.allclose([g[1:] for g in got], points, rtol=0, atol=1e-14)
 
@@ -202,7 +202,7 @@ def test_finish_twice_and_writing_after_finish(tmp_path):
 
 
 def test_rosidl_matches_the_rosbag2_dependency_walk():
-    from swarm_monitor.rosidl import msg_dependencies, ros2msg_schema
+    from swarmdelay.recording.rosidl import msg_dependencies, ros2msg_schema
     # bare names take the package, sorted; constants and primitives are not dependencies
     assert msg_dependencies("Pose pose\nfloat64[36] covariance\n", "geometry_msgs") == ["geometry_msgs/Pose"]
     assert msg_dependencies("uint8 INT8 = 1\nstring name\n", "sensor_msgs") == []
@@ -217,10 +217,11 @@ def test_live_path_rclpy_bytes_through_the_writer_read_back(tmp_path):
     with their stamp as log time, QoS taken from the rclpy profile."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import serialize_message
-    from swarm_monitor import messages as M
-    from swarm_monitor.bag import DURATION_INFINITE
-    from swarm_monitor.bagread import read_run
-    from swarm_monitor.recorder import SwarmRecorder
+    from swarmdelay.recording import messages as M
+    from swarm_monitor import rosmsgs as RM
+    from swarmdelay.recording.bag import DURATION_INFINITE
+    from swarmdelay.recording.bagread import read_run
+    from swarmdelay.recording.recorder import SwarmRecorder
     from swarmdelay.params import SwarmParams
     params = SwarmParams(n_agents=6, t_end=1.0)
     qos = QosProfile.from_rclpy(QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -233,10 +234,10 @@ def test_live_path_rclpy_bytes_through_the_writer_read_back(tmp_path):
         for k in range(101):
             t = 0.01 * k
             j = k // 5
-            data = serialize_message(M.com_odometry_msg(t, r[j].mean(0), v[j].mean(0), 0.1 * (k % 3)))
+            data = serialize_message(RM.com_odometry_msg(t, r[j].mean(0), v[j].mean(0), 0.1 * (k % 3)))
             rec.bag.write(topics.COM[0], data, M.decode_stamp_ns(data))
             if k % 5 == 0:
-                data = serialize_message(M.state_cloud_msg(t, r[j], v[j]))
+                data = serialize_message(RM.state_cloud_msg(t, r[j], v[j]))
                 rec.bag.write(topics.STATES[0], data, M.decode_stamp_ns(data))
     run = read_run(tmp_path / "live.mcap")
     tr = run.trajectory

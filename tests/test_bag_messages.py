@@ -1,15 +1,17 @@
-"""swarm_monitor.messages: the numpy <-> CDR encoders against rclpy's serialization and the
+"""swarmdelay.recording.messages: the numpy <-> CDR encoders against rclpy's serialization and the
 independent mcap_ros2 decoder (no ROS graph is started: serialization only)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from swarm_monitor import messages as M
-from swarm_monitor import rosidl
-from swarm_monitor.topics import STATE_FIELDS, STATE_POINT_STEP
+from swarmdelay.recording import messages as M
+from swarmdelay.recording import rosidl
+from swarmdelay.recording.topics import STATE_FIELDS, STATE_POINT_STEP
 
-rclpy_ser = pytest.importorskip("rclpy.serialization")
+import rclpy.serialization as rclpy_ser
+
+from swarm_monitor import rosmsgs as RM
 
 
 @pytest.fixture
@@ -55,7 +57,7 @@ def test_states_encoding_matches_rclpy(swarm):
     assert np.array_equal(pts["x"], r[:, 0]) and np.array_equal(pts["vy"], v[:, 1])
     assert np.array_equal(pts["id"], np.arange(37))
     # and the other way: rclpy's bytes through our decoder
-    ns, pos, vel, ids = M.decode_states(rclpy_ser.serialize_message(M.state_cloud_msg(3.5, r, v)))
+    ns, pos, vel, ids = M.decode_states(rclpy_ser.serialize_message(RM.state_cloud_msg(3.5, r, v)))
     assert ns == 3_500_000_000 and np.array_equal(pos, r) and np.array_equal(vel, v)
     assert np.array_equal(ids, np.arange(37))
 
@@ -68,7 +70,7 @@ def test_com_encoding_matches_rclpy():
     assert (o.twist.twist.linear.x, o.twist.twist.linear.y) == (0.3, 0.4)
     assert o.pose.covariance[0] == 0.625 and o.pose.pose.orientation.w == 1.0
     ns, R, V, frac = M.decode_com(rclpy_ser.serialize_message(
-        M.com_odometry_msg(7.25, [0.1, -0.2], [0.3, 0.4], 0.625)))
+        RM.com_odometry_msg(7.25, [0.1, -0.2], [0.3, 0.4], 0.625)))
     assert ns == 7_250_000_000 and list(R) == [0.1, -0.2] and list(V) == [0.3, 0.4] and frac == 0.625
 
 
@@ -82,13 +84,13 @@ def test_poses_point_clock_status_match_rclpy(swarm):
     yaw = np.array([2 * np.arctan2(p.orientation.z, p.orientation.w) for p in pa.poses])
     assert np.allclose(np.angle(np.exp(1j * (yaw - np.arctan2(v[:, 1], v[:, 0])))), 0, atol=1e-12)
     assert np.array_equal([p.position.x for p in pa.poses], r[:, 0])
-    _, rows = M.decode_poses(rclpy_ser.serialize_message(M.pose_array_msg(1.0, r, v)))
+    _, rows = M.decode_poses(rclpy_ser.serialize_message(RM.pose_array_msg(1.0, r, v)))
     assert np.allclose(rows, M.pose_rows(r, v), rtol=0, atol=0)
     ps = rclpy_ser.deserialize_message(M.encode_point(2.5, [1.5, -2.5]), PointStamped)
     assert (ps.point.x, ps.point.y, ps.header.stamp.sec) == (1.5, -2.5, 2)
     c = rclpy_ser.deserialize_message(M.encode_clock(4.75), Clock)
     assert (c.clock.sec, c.clock.nanosec) == (4, 750_000_000)
-    assert M.decode_clock(rclpy_ser.serialize_message(M.clock_msg(4.75))) == 4_750_000_000
+    assert M.decode_clock(rclpy_ser.serialize_message(RM.clock_msg(4.75))) == 4_750_000_000
     summary = {"state": "ring", "dynamics": "periodic", "lock_period": None, "transient": 5.0,
                "metrics": {"com_f1": 0.2243, "window": [5.0, 10.0], "nan": float("nan")},
                "thresholds": {"rest_speed": 1e-3}}
@@ -96,9 +98,10 @@ def test_poses_point_clock_status_match_rclpy(swarm):
     assert d.status[0].message == "ring / periodic"
     back = M.summary_from_key_values([(kv.key, kv.value) for kv in d.status[0].values])
     assert back["state"] == "ring" and back["metrics"]["com_f1"] == 0.2243
-    assert back["metrics"]["window"] == [5.0, 10.0] and np.isnan(back["metrics"]["nan"])
+    # NaN travels as null, as in every JSON summary (one sanitizer: swarmdelay.jsonable)
+    assert back["metrics"]["window"] == [5.0, 10.0] and back["metrics"]["nan"] is None
     assert back["thresholds"] == {"rest_speed": 1e-3}
-    _, st = M.decode_status(rclpy_ser.serialize_message(M.status_msg(9.0, summary)))
+    _, st = M.decode_status(rclpy_ser.serialize_message(RM.status_msg(9.0, summary)))
     assert M.summary_from_key_values(st[0]["values"])["dynamics"] == "periodic"
 
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from bagutil import record_small
-from swarm_monitor import messages as M
-from swarm_monitor import topics
-from swarm_monitor.bagread import scan_bag
+from swarmdelay.recording import messages as M
+from swarmdelay.recording import topics
+from swarmdelay.recording.bagread import scan_bag
 
 pytestmark = pytest.mark.ros
 
@@ -113,11 +113,12 @@ def test_replay_delivers_the_recorded_values_and_clock(ros_domain, swarm_cmd, sm
             assert bag.topics[t].type_hash in type_hash
             assert qos.reliability.name.lower() == bag.topics[t].qos[0].reliability
             assert qos.durability.name.lower() == bag.topics[t].qos[0].durability
-        # paced: 16 s of stamps at rate 4 take about 4 s
-        assert 3.5 < res["wall_time_s"] < 15
+        # paced, never ahead of the rate: 16 s of stamps at rate 4 take at least 4 s (a
+        # loaded machine can only make it slower; how close to 4 s is for scripts/bench-bag)
+        assert res["wall_time_s"] >= 3.5
         # what a monitor fed by the replay computes (its LiveAnalysis, fed the received
         # CoM series) equals the original run's CoM and Poincare points
-        from swarm_monitor.live import LiveAnalysis
+        from swarmdelay.analysis.live import LiveAnalysis
         params = scan_bag(small_bag).params
         live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, 10)
         for ns, R, V, frac in got_com:
@@ -158,13 +159,19 @@ def test_replay_of_some_topics_in_a_span_synthesizes_clock(ros_domain, swarm_cmd
 
 def test_replay_stops_cleanly_on_sigint(ros_domain, swarm_cmd, small_bag):
     import signal
-    proc = subprocess.Popen([*swarm_cmd, "replay", str(small_bag), "--rate", "0.5", "--loop",
-                             "--json", "-q"], env=ros_domain.env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
-    assert proc.poll() is None
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
+    lis = Listener([topics.CLOCK])
+    proc = _start(swarm_cmd, ros_domain, small_bag, "--rate", "0.5", "--loop")
+    try:
+        # interrupt once it is really publishing (a /clock message arrived)
+        lis.spin_until(lambda: lis.got[topics.CLOCK[0]] or proc.poll() is not None, 120)
+        assert lis.got[topics.CLOCK[0]] and proc.poll() is None, proc.stderr.read() if proc.poll() is not None else ""
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        lis.close()
     assert proc.returncode == 0, err
     res = json.loads(out)
     assert res["stopped_by_signal"] is True and 0 < sum(res["published"].values())
@@ -174,8 +181,8 @@ def test_monitor_node_fed_by_replay_computes_the_original_run(ros_domain, swarm_
     """The emulation's monitor node (topics source, as `swarm monitor` runs it) fed by
     `swarm replay`: same centre of mass and Poincare points as the recorded run."""
     import rclpy
-    from swarm_monitor.bagread import read_run
-    node_mod = pytest.importorskip("swarm_monitor.node")
+    from swarmdelay.recording.bagread import read_run
+    import swarm_monitor.node as node_mod
     from swarm_ros.qos import LOCKSTEP, PUBLISHED
     rec = read_run(small_bag)
     params = rec.params

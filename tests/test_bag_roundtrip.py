@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bagutil import SAVE_EVERY, SMALL, canonical, offline_crossings, record_small
-from swarm_monitor.bagread import bag_info, read_run, scan_bag
+from swarmdelay.recording.bagread import bag_info, read_run, scan_bag
 from swarmdelay.analysis import analyze_run, summarize
 from swarmdelay.params import SwarmParams
 from swarmdelay.simulator import Simulator
@@ -131,10 +131,10 @@ def test_cli_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, swarm_cm
 
 
 def test_core_modules_import_without_rclpy():
-    code = ("import sys; import swarmdelay.figures, swarmdelay.video, swarmdelay.cli.analyze, "
-            "swarmdelay.cli.info, swarm_monitor.bagread, swarm_monitor.bag, swarm_monitor.messages, "
-            "swarm_monitor.recorder; "
-            "from swarm_monitor.bagread import read_run; "
+    code = ("import sys; import swarmdelay.figures, swarmdelay.video, swarm_cli.analyze, "
+            "swarm_cli.info, swarmdelay.recording.bagread, swarmdelay.recording.bag, swarmdelay.recording.messages, "
+            "swarmdelay.recording.recorder; "
+            "from swarmdelay.recording.bagread import read_run; "
             "assert 'rclpy' not in sys.modules, [m for m in sys.modules if 'rcl' in m]")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -142,7 +142,7 @@ def test_core_modules_import_without_rclpy():
 
 def test_params_survive_the_bag(tmp_path):
     params = SwarmParams(**{**SMALL, "t_end": 2.0, "k": 40.0, "kappa": [1.0 + 0.01 * i for i in range(20)]})
-    from swarm_monitor.recorder import SwarmRecorder, record_simulation
+    from swarmdelay.recording.recorder import SwarmRecorder, record_simulation
     with SwarmRecorder(tmp_path / "p.mcap", params, {"record_every": 1}) as rec:
         record_simulation(Simulator(params), rec, save_every=1)
     assert read_run(tmp_path / "p.mcap").params == params

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from bagutil import record_small
-from swarm_monitor.bag import DEFAULT_CHUNK_SIZE
-from swarm_monitor.bagread import bag_info, read_run
+from swarmdelay.recording.bag import DEFAULT_CHUNK_SIZE
+from swarmdelay.recording.bagread import bag_info, read_run
 from swarmdelay.errors import DataError
 from swarmdelay.simulator import Simulator
 
@@ -46,7 +46,6 @@ def test_sigkilled_recording_reads_up_to_the_last_chunk(tmp_path, swarm_cmd):
             time.sleep(0.2)
         assert proc.poll() is None, proc.stderr.read().decode()
         assert bag.stat().st_size > 3 * DEFAULT_CHUNK_SIZE // 2, "recording did not progress in 120 s"
-        time.sleep(0.3)  # so the kill lands mid-chunk rather than right after a flush
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)

@@ -4,6 +4,7 @@ The proof that the network node implements the model: for the same configuration
 positions recorded by ``swarm run`` equal those of ``swarm simulate`` at every step.
 """
 import json
+import os
 import signal
 import subprocess
 import time
@@ -16,8 +17,8 @@ from tests_support import children_of, wait_for
 pytestmark = pytest.mark.ros
 
 
-def _run(cmd, *args, timeout=600, check=True):
-    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=timeout)
+def _run(cmd, *args, timeout=600, check=True, env=None):
+    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=timeout, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"exit {proc.returncode}\n{proc.stderr[-3000:]}")
     return proc
@@ -90,12 +91,14 @@ def test_bag_of_a_run_holds_every_step(swarm_cmd, tmp_path):
     (["--step-timeout", "-2"], "step_timeout=-2.0"),
     (["--out", "/no/such/dir/x.mcap"], "/no/such/dir"),
 ])
-def test_bad_input_fails_before_starting_anything(swarm_cmd, args, fragment):
-    t0 = time.monotonic()
-    proc = _run(swarm_cmd, "run", "--t-end", "1", *args, check=False)
+def test_bad_input_fails_before_starting_anything(swarm_cmd, args, fragment, tmp_path):
+    # nothing started: no domain lease, no run directory, no child (all live in TMPDIR)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = _run(swarm_cmd, "run", "--t-end", "1", *args, check=False, env={**os.environ, "TMPDIR": str(tmp)})
     assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
-    assert time.monotonic() - t0 < 20
+    assert list(tmp.iterdir()) == []
 
 
 def test_ctrl_c_stops_every_child_and_finalizes_the_bag(swarm_cmd, tmp_path):

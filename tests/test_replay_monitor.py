@@ -16,7 +16,7 @@ def test_replayed_run_gives_the_same_com_crossings_and_summary(swarm_cmd, tmp_pa
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     original = json.loads(run.stdout)
-    from swarm_monitor.bagread import read_run
+    from swarmdelay.recording.bagread import read_run
     rec = read_run(bag)
     assert len(rec.crossings_t) > 5
 
@@ -24,7 +24,6 @@ def test_replayed_run_gives_the_same_com_crossings_and_summary(swarm_cmd, tmp_pa
                             "--idle-timeout", "20"], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(3.0)  # the monitor's subscriptions exist; replay waits until matched
         rep = subprocess.run([*swarm_cmd, "replay", str(bag), "--rate", "0", "--topics",
                               "/swarm/com", "/swarm/states", "/clock", "--wait-subscribers", "30", "-q"],
                              capture_output=True, text=True, timeout=300)

@@ -89,10 +89,10 @@ def test_whole_graph_in_one_process_equals_simulator(ctx):
         net.try_advance()
     assert net.exit_code == 0 and not net.rejected
     res = Simulator(p).run(save_every=1)
-    a = mon.live.arrays()
-    assert np.array_equal(a["positions"], res.positions)
-    assert np.array_equal(a["com_velocity"], res.com_velocity)
-    assert np.array_equal(a["delayed_fraction"], res.delayed_fraction)
+    a = mon.live.trajectory()
+    assert np.array_equal(a.positions, res.positions)
+    assert np.array_equal(a.com_velocity, res.com_velocity)
+    assert np.array_equal(a.delayed_fraction, res.delayed_fraction)
     for n in (net, mon, *agents):
         ex.remove_node(n)
         n.destroy_node()
@@ -122,9 +122,9 @@ def test_ros2_ws_builds_with_colcon(tmp_path):
                            "--install-base", str(ws / "install")],
                           cwd=ws, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert proc.stdout.count("Finished <<<") == 4, proc.stdout[-2000:]
+    assert proc.stdout.count("Finished <<<") == 6, proc.stdout[-2000:]
     for pkg, exe in (("swarm_agents", "agents"), ("swarm_network", "network"),
-                     ("swarm_monitor", "monitor"), ("swarmdelay", "swarm")):
+                     ("swarm_monitor", "monitor"), ("swarm_cli", "swarm")):
         assert (ws / "install" / pkg / "lib" / pkg / exe).exists(), (pkg, exe)
     assert (ws / "install" / "swarmdelay" / "share" / "swarmdelay" / "config" / "paper_eps0.25.yaml").exists()
     site = next((ws / "install" / "swarm_network" / "lib").glob("python3*/site-packages"))

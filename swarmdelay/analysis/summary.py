@@ -52,7 +52,7 @@ def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
 
 
 def summarize(result, transient: float | None = None) -> dict[str, Any]:
-    """:func:`analyze_run` of a :class:`~swarmdelay.simulator.SimulationResult`."""
+    """:func:`analyze_run` of a run record (:class:`~swarmdelay.trajectory.Trajectory`)."""
     return analyze_run(result.com_t, result.com, result.com_velocity, result.t,
                        result.positions, result.velocities, transient,
                        result.delayed_fraction)

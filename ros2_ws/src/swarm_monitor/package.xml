@@ -7,6 +7,7 @@
   <maintainer email="maintainers@swarmdelay.invalid">swarmdelay maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>swarmdelay</exec_depend>
+  <exec_depend>swarm_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -6,7 +6,7 @@ package_name = "swarmdelay"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=find_packages(include=["swarmdelay", "swarmdelay.*", "swarm_ros", "swarm_ros.*"]),
+    packages=find_packages(include=["swarmdelay", "swarmdelay.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
@@ -14,7 +14,6 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Core of swarmdelay (model, simulator, analysis, swarm command)",
+    description="Core of swarmdelay (model, simulator, analysis, mean field, recording formats; no rclpy)",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["swarm = swarmdelay.cli.main:main"]},
 )

@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="swarm",
         description="Swarms with range-dependent communication delay: simulate, emulate "
                     "over ROS 2, record, replay and analyse.")
-    from .. import __version__
+    from swarmdelay import __version__
     parser.add_argument("--version", action="version", version=f"swarmdelay {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
                                 parser_class=_Parser)
@@ -39,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..errors import SwarmError
+    from swarmdelay.errors import SwarmError
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

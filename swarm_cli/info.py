@@ -30,7 +30,7 @@ def _t(ns: int | None) -> str:
 
 
 def info_dict(path: str) -> dict:
-    from swarm_monitor.bagread import bag_info
+    from swarmdelay.recording.bagread import bag_info
     b = bag_info(path)
     dur = None if b.start_ns is None else b.end_ns - b.start_ns
     return {

@@ -1,14 +1,11 @@
-"""Core arrays <-> the standard messages of the topic contract (:mod:`swarm_monitor.topics`).
+"""Core arrays <-> the standard messages of the topic contract (:mod:`swarmdelay.recording.topics`).
 
-Three families, one per side of the wire:
+Two families, one per side of the wire (message objects built with the ROS interface
+packages are in :mod:`swarm_monitor.rosmsgs`):
 
 * ``encode_*``  numpy arrays -> serialized CDR bytes, built straight from numpy buffers
   without rclpy. This is the recorder's fast path (a PoseArray of 150 poses costs ~10 us
   instead of ~8 ms through message objects) and what ``Publisher.publish(bytes)`` accepts.
-* ``*_msg``     numpy arrays -> rclpy message objects (``rclpy`` interface packages are
-  imported inside the functions, so this module imports without ROS). Bulk fields are
-  filled from buffers (``PointCloud2.data`` from bytes), never element by element, except
-  ``PoseArray.poses``, which is an array of nested messages by definition.
 * ``decode_*``  serialized CDR bytes -> numpy arrays, without rclpy; ``*_from_msg`` does the
   same from any decoded message object with the standard field names (``mcap_ros2``'s
   dynamic messages, or rclpy's).
@@ -21,7 +18,7 @@ integer nanoseconds ``ns = round(t * 1e9)`` (round half to even; exact for |t| <
 nanosec is always in [0, 1e9) and negative times keep a negative ``sec``. The inverse is
 ``t = ns * 1e-9``; :func:`snap_times` puts times back on the step grid ``k * dt``.
 
-Layouts (see :mod:`swarm_monitor.topics`)
+Layouts (see :mod:`swarmdelay.recording.topics`)
 -----------------------------------------
 ``/swarm/states`` PointCloud2, height 1, width N, one 48-byte point per agent with float64
 x, y, z=0, vx, vy and uint32 id; ``/swarm/com`` Odometry with R in pose.pose.position,
@@ -39,7 +36,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from swarmdelay.errors import DataError
+from ..errors import DataError
+from ..jsonable import to_jsonable
 
 from .cdr import CdrReader, CdrWriter
 from .topics import FRAME_ID, STATE_FIELDS, STATE_POINT_STEP
@@ -208,18 +206,6 @@ def encode_poses(t: float, positions: np.ndarray, velocities: np.ndarray) -> byt
     return bytes(w)
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, Mapping):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _plain(v.tolist())
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
 def summary_key_values(summary: Mapping[str, Any]) -> list[tuple[str, str]]:
     """Flatten an :func:`~swarmdelay.analysis.analyze_run` summary to (key, JSON value)
     pairs: top-level scalars by name, ``metrics`` entries by their own name,
@@ -227,11 +213,11 @@ def summary_key_values(summary: Mapping[str, Any]) -> list[tuple[str, str]]:
     pairs: list[tuple[str, str]] = []
     for key, val in summary.items():
         if key == "metrics":
-            pairs += [(k, json.dumps(_plain(x))) for k, x in val.items()]
+            pairs += [(k, json.dumps(to_jsonable(x))) for k, x in val.items()]
         elif key == "thresholds":
-            pairs += [(f"threshold/{k}", json.dumps(_plain(x))) for k, x in val.items()]
+            pairs += [(f"threshold/{k}", json.dumps(to_jsonable(x))) for k, x in val.items()]
         elif key in ("state", "dynamics", "lock_period", "transient"):
-            pairs.append((key, json.dumps(_plain(val))))
+            pairs.append((key, json.dumps(to_jsonable(val))))
     return pairs
 
 
@@ -288,87 +274,8 @@ def encode_event(t: float, text: str, values: Mapping[str, Any], level: int = DI
     w.u32(len(values))
     for k, v in values.items():
         w.string(str(k))
-        w.string(json.dumps(_plain(v)))
+        w.string(json.dumps(to_jsonable(v)))
     return bytes(w)
-
-
-# ---- rclpy message objects ---------------------------------------------------------
-
-def stamp_msg(t: float):
-    """``builtin_interfaces.msg.Time`` of simulated time ``t`` (see module doc)."""
-    from builtin_interfaces.msg import Time
-    sec, nsec = stamp_parts(t)
-    return Time(sec=sec, nanosec=nsec)
-
-
-def _header(t: float):
-    from std_msgs.msg import Header
-    return Header(stamp=stamp_msg(t), frame_id=FRAME_ID)
-
-
-def clock_msg(t: float):
-    """``rosgraph_msgs.msg.Clock``."""
-    from rosgraph_msgs.msg import Clock
-    return Clock(clock=stamp_msg(t))
-
-
-def state_cloud_msg(t: float, positions: np.ndarray, velocities: np.ndarray,
-                    ids: np.ndarray | None = None):
-    """``sensor_msgs.msg.PointCloud2`` of the swarm, data filled from one buffer."""
-    from sensor_msgs.msg import PointCloud2, PointField
-    pts = state_points(positions, velocities, ids)
-    msg = PointCloud2()
-    msg.header = _header(t)
-    msg.height, msg.width = 1, len(pts)
-    msg.fields = [PointField(name=n, offset=o, datatype=d, count=c) for n, o, d, c in STATE_FIELDS]
-    msg.is_bigendian = False
-    msg.point_step = STATE_POINT_STEP
-    msg.row_step = STATE_POINT_STEP * len(pts)
-    msg.data = pts.tobytes()
-    msg.is_dense = True
-    return msg
-
-
-def com_odometry_msg(t: float, com: np.ndarray, com_velocity: np.ndarray,
-                     delayed_fraction: float = float("nan")):
-    """``nav_msgs.msg.Odometry`` of the centre of mass (see :func:`encode_com`)."""
-    from nav_msgs.msg import Odometry
-    msg = Odometry()
-    msg.header = _header(t)
-    msg.pose.pose.position.x, msg.pose.pose.position.y = float(com[0]), float(com[1])
-    cov = np.zeros(36)
-    cov[0] = delayed_fraction
-    msg.pose.covariance = cov
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(com_velocity[0]), float(com_velocity[1])
-    return msg
-
-
-def point_stamped_msg(t: float, point: np.ndarray):
-    """``geometry_msgs.msg.PointStamped``."""
-    from geometry_msgs.msg import Point, PointStamped
-    p = [float(x) for x in point] + [0.0] * (3 - len(point))
-    return PointStamped(header=_header(t), point=Point(x=p[0], y=p[1], z=p[2]))
-
-
-def pose_array_msg(t: float, positions: np.ndarray, velocities: np.ndarray):
-    """``geometry_msgs.msg.PoseArray`` (element by element: ~40 us per pose; prefer
-    :func:`encode_poses` and publishing the bytes)."""
-    from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
-    rows = pose_rows(positions, velocities).tolist()
-    msg = PoseArray(header=_header(t))
-    msg.poses = [Pose(position=Point(x=r[0], y=r[1], z=r[2]),
-                      orientation=Quaternion(x=r[3], y=r[4], z=r[5], w=r[6])) for r in rows]
-    return msg
-
-
-def status_msg(t: float, summary: Mapping[str, Any]):
-    """``diagnostic_msgs.msg.DiagnosticArray`` of an ``analyze_run`` summary."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    level, text = _status_message(summary)
-    status = DiagnosticStatus(level=bytes([level]), name=STATUS_NAME, message=text,
-                              hardware_id=STATUS_HARDWARE_ID,
-                              values=[KeyValue(key=k, value=v) for k, v in summary_key_values(summary)])
-    return DiagnosticArray(header=_header(t), status=[status])
 
 
 # ---- decoders: CDR bytes -> arrays (no rclpy) ------------------------------------

@@ -17,7 +17,7 @@ import struct
 
 import numpy as np
 
-from swarmdelay.errors import DataError
+from ..errors import DataError
 
 #: encapsulation header of plain little-endian CDR (what rmw_fastrtps writes)
 CDR_LE = b"\x00\x01\x00\x00"

@@ -29,7 +29,7 @@ DEFAULT_K = 100.0
 # ---- parsing (errors become ParameterError: one line, exit 2) ---------------------------
 
 def _num(name: str, text) -> float:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     try:
         v = float(text)
     except (TypeError, ValueError):
@@ -40,7 +40,7 @@ def _num(name: str, text) -> float:
 
 
 def _int(name: str, text) -> int:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     try:
         return int(text)
     except (TypeError, ValueError):
@@ -48,7 +48,7 @@ def _int(name: str, text) -> int:
 
 
 def _list(name: str, text) -> list[float]:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     parts = [p for p in str(text).split(",") if p.strip()]
     if not parts:
         raise ParameterError(name, text, "must be a comma-separated list of numbers")
@@ -56,7 +56,7 @@ def _list(name: str, text) -> list[float]:
 
 
 def _range(name: str, text) -> tuple[float, float]:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     vals = _list(name, text)
     if len(vals) != 2 or not vals[0] < vals[1]:
         raise ParameterError(name, text, "must be LOW,HIGH with LOW < HIGH")
@@ -72,17 +72,14 @@ def _k(text):
 
 
 def _params(a, tau, eps, k):
-    from ..meanfield import MeanFieldParams
+    from swarmdelay.meanfield import MeanFieldParams
     return MeanFieldParams(a=a, tau=tau, eps=eps, k=k)
 
 
 def _plots_dir(text) -> Path | None:
-    from ..errors import ConfigError
     if not text:
         return None
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"--plots {text!r}: exists and is not a directory")
+    path = common.check_output_dir(text, "--plots")
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -167,7 +164,7 @@ def register(sub) -> None:
 # ---- simulate --------------------------------------------------------------------------
 
 def run_simulate(args) -> int:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     k = None if args.k is None else _k(args.k)
     params = _params(_num("a", args.a), _num("tau", args.tau), _num("eps", args.eps), k)
     t_end = _num("t_end", args.t_end)
@@ -176,10 +173,10 @@ def run_simulate(args) -> int:
     if not amp > 0:
         raise ParameterError("amplitude", amp, "must be > 0")
     plots = _plots_dir(args.plots)
-    from ..meanfield import SimulationSettings, circle_history, line_history, simulate
-    from ..meanfield.analysis import summarize_run
+    from swarmdelay.meanfield import SimulationSettings, circle_history, line_history, simulate
+    from swarmdelay.meanfield.analysis import summarize_run
     settings = SimulationSettings(dt=_num("dt", args.dt), t_end=t_end, transient=transient)
-    from ..meanfield.integrate import delay_steps
+    from swarmdelay.meanfield.integrate import delay_steps
     delay_steps(params, settings.dt)  # fail before any output
     if args.history == "circle":
         hist = circle_history(amp, 1.0)
@@ -197,7 +194,7 @@ def run_simulate(args) -> int:
            "params": params.to_dict(), "settings": settings.to_dict(), "history": args.history,
            **summary.to_dict(), "wall_time_s": run.wall_time, "plots": []}
     if plots:
-        from ..meanfield.plots import simulation_figure
+        from swarmdelay.meanfield.plots import simulation_figure
         out["plots"].append(str(simulation_figure(run, summary, plots / f"simulate_{_tag(params)}.png")))
     if args.json:
         common.emit_json(out)
@@ -215,7 +212,7 @@ def run_simulate(args) -> int:
 # ---- branch ----------------------------------------------------------------------------
 
 def _circle_results(base, tau_range, quiet):
-    from ..meanfield.circle_families import circle_families
+    from swarmdelay.meanfield.circle_families import circle_families
     fams = circle_families(base, "tau", tau_range)
     families, special = [], []
     for fam in fams:
@@ -234,7 +231,7 @@ def _circle_results(base, tau_range, quiet):
 
 
 def _line_results(base, tau_range, n_seeds, coll, quiet):
-    from ..meanfield.families import line_families
+    from swarmdelay.meanfield.families import line_families
     fams = line_families(base, tau_range, n_seeds, coll, log=lambda m: common.log(m, quiet))
     families, special = [], []
     for fam in fams:
@@ -265,7 +262,7 @@ def _dedupe(special: list[dict]) -> list[dict]:
 
 
 def run_branch(args) -> int:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     a = _num("a", args.a)
     eps_list = _list("eps", args.eps)
     tau_range = _range("tau_range", args.tau_range)
@@ -275,8 +272,8 @@ def run_branch(args) -> int:
         raise ParameterError("families", args.families, "must be circle, line or circle,line")
     n_seeds = _int("seeds", args.seeds)
     plots = _plots_dir(args.plots)
-    from ..meanfield import CollocationSettings
-    from ..meanfield.equilibria import rest_hopf_points, translating_hopf_points
+    from swarmdelay.meanfield import CollocationSettings
+    from swarmdelay.meanfield.equilibria import rest_hopf_points, translating_hopf_points
     coll = CollocationSettings(intervals=_int("intervals", args.intervals), degree=_int("degree", args.degree))
     for e in eps_list:
         _params(a, tau_range[0], e, k)  # validate every eps before the long part
@@ -308,7 +305,7 @@ def run_branch(args) -> int:
            "special_points": [sp_ for r in results for sp_ in r["special_points"]],
            "wall_time_s": wall, "plots": []}
     if plots:
-        from ..meanfield.plots import branch_figure
+        from swarmdelay.meanfield.plots import branch_figure
         tag = f"a{a:g}_{'sharp' if k is None else 'k%g' % k}"
         out["plots"].append(str(branch_figure(results, a, k, plots / f"branch_{tag}.png")))
         if tau_range[1] - tau_range[0] > 2.0:
@@ -337,7 +334,7 @@ def run_branch(args) -> int:
 # ---- locus -----------------------------------------------------------------------------
 
 def run_locus(args) -> int:
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     import numpy as np
     eps_list = _list("eps", args.eps)
     a_lo, a_hi = _range("a_range", args.a_range)
@@ -349,7 +346,7 @@ def run_locus(args) -> int:
     for e in eps_list:
         _params(a_lo, tau_range[0], e, k)
     plots = _plots_dir(args.plots)
-    from ..meanfield.locus import hopf_locus, torus_locus
+    from swarmdelay.meanfield.locus import hopf_locus, torus_locus
     a_values = np.linspace(a_lo, a_hi, n_a)
     start = time.perf_counter()
     curves = []
@@ -357,7 +354,7 @@ def run_locus(args) -> int:
         base = _params(a_lo, tau_range[0], e, k)
         label = f"locus [{i + 1}/{len(eps_list)}] eps={e:g}"
         common.log(f"meanfield {label}: torus points ({time.perf_counter() - start:.0f}s)", args.quiet)
-        from ._progress import CountProgress
+        from swarmdelay.progress import CountProgress
         prog = CountProgress(f"  torus eps={e:g}", "a value", enabled=not args.quiet)
         for c in torus_locus(base, a_values, tau_range, progress=prog):
             curves.append({"kind": "torus", "family": "circle", "eps": e, "k": k,
@@ -373,7 +370,7 @@ def run_locus(args) -> int:
            "tau_range": list(tau_range), "curves": curves, "points": points,
            "wall_time_s": wall, "plots": []}
     if plots:
-        from ..meanfield.plots import locus_figure
+        from swarmdelay.meanfield.plots import locus_figure
         out["plots"].append(str(locus_figure(curves, k, plots / f"locus_{'sharp' if k is None else 'k%g' % k}.png")))
     if args.json:
         common.emit_json(out)
@@ -395,7 +392,7 @@ def run_locus(args) -> int:
 
 def run_equilibria(args) -> int:
     params = _params(_num("a", args.a), _num("tau", args.tau), _num("eps", args.eps), _k(args.k))
-    from ..meanfield.equilibria import (rest_coupling, rest_exponents, rest_hopf_frequency,
+    from swarmdelay.meanfield.equilibria import (rest_coupling, rest_exponents, rest_hopf_frequency,
                                         rest_hopf_tau, translating_states)
     h0 = rest_coupling(params)
     rest = rest_exponents(params)
@@ -424,9 +421,9 @@ def run_equilibria(args) -> int:
 
 def run_floquet(args) -> int:
     import numpy as np
-    from ..errors import ParameterError
+    from swarmdelay.errors import ParameterError
     params = _params(_num("a", args.a), _num("tau", args.tau), _num("eps", args.eps), _k(args.k))
-    from ..meanfield import CollocationSettings, Mesh, circular_orbits, floquet
+    from swarmdelay.meanfield import CollocationSettings, Mesh, circular_orbits, floquet
     coll = CollocationSettings(intervals=_int("intervals", args.intervals), degree=_int("degree", args.degree))
     cz = lambda z: [complex(z).real, complex(z).imag]  # noqa: E731
     out = {"command": "meanfield floquet", "params": params.to_dict(), "family": args.family}
@@ -452,14 +449,14 @@ def run_floquet(args) -> int:
                     "trivial_multipliers": [cz(m) for m in res[coll.intervals].trivial],
                     "max_abs_difference": max(err), "agreeing_digits": digits})
         if args.simulate:
-            from ..meanfield.validation import simulated_exponent
+            from swarmdelay.meanfield.validation import simulated_exponent
             mu_sim, fit = simulated_exponent(c)
             out["simulated_exponent"] = cz(mu_sim)
             out["exact_dominant_exponent"] = cz(exact[0])
             out["simulation_fit"] = fit
     else:
-        from ..meanfield.families import seed_orbit
-        from ..meanfield.orbits import solve_orbit
+        from swarmdelay.meanfield.families import seed_orbit
+        from swarmdelay.meanfield.orbits import solve_orbit
         if params.k is None:
             raise ParameterError("k", "sharp", "line orbits by collocation need a smooth H (a number)")
         orb = seed_orbit(params, coll)

@@ -23,12 +23,32 @@ Recorded (the bag of a run, what ``swarm analyze`` reads)
 ``/swarm/status``     diagnostic_msgs/msg/DiagnosticArray  live classification (state,
                                                        dynamics, metrics as key/values)
 
+Internal (the lockstep protocol between the nodes, ``std_msgs/msg/UInt8MultiArray`` with
+the binary header of :mod:`swarm_ros.protocol`; never recorded)
+-------------------------------------------------------------------------------------
+``/swarm/net/up``         agents -> network: each group's stage state
+``/swarm/net/tables``     network -> agents: the sender tables r(t), r(t - tau)
+``/swarm/net/down/g<k>``  network -> group k: which version of each sender is delivered
+``/swarm/net/state``      network -> monitor: the whole swarm every step
+``/swarm/net/ack``        monitor -> network: flow-control acknowledgements
+
 Metadata records in the bag: ``swarm_params`` (the SwarmParams as strings) and
 ``swarm_run`` (layout, record_every, software version).
 """
 from __future__ import annotations
 
 FRAME_ID = "world"
+
+UP_TOPIC = "/swarm/net/up"
+TABLES_TOPIC = "/swarm/net/tables"
+STATE_TOPIC = "/swarm/net/state"
+ACK_TOPIC = "/swarm/net/ack"
+
+
+def down_topic(group: int) -> str:
+    """The network's delivery topic of agent group ``group``."""
+    return f"/swarm/net/down/g{group}"
+
 
 CLOCK = ("/clock", "rosgraph_msgs/msg/Clock")
 STATES = ("/swarm/states", "sensor_msgs/msg/PointCloud2")

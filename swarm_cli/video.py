@@ -27,21 +27,21 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import ConfigError
-    from ..video import FORMATS, VideoOptions, render_video
+    from swarmdelay.errors import ConfigError
+    from swarmdelay.video import FORMATS, VideoOptions, render_video
     from pathlib import Path
     if Path(args.out).suffix.lower() not in FORMATS:
         raise ConfigError(f"output {args.out!r}: unknown format; use .mp4 or .gif")
     common.check_writable(args.out, "output")
     opts = VideoOptions(fps=args.fps, speed=args.speed, start=args.start, end=args.end,
                         trail=args.trail, size=args.size)
-    from ._progress import CountProgress
+    from swarmdelay.progress import CountProgress
     from .analyze import load_source
     traj, info = load_source(args.source)
     if info["truncated"]:
         print(f"swarm video: warning: {args.source}: {info['problem']}; showing what is there",
               file=__import__("sys").stderr)
-    from ..figures import title_of
+    from swarmdelay.figures import title_of
     title = title_of(traj.params.to_dict() if traj.params is not None else None)
     result = render_video(traj, args.out, opts, title=title,
                           progress=CountProgress("video", "frame", enabled=not args.quiet))

@@ -16,7 +16,9 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..errors import ConfigError, ParameterError
+from swarmdelay.errors import ConfigError, ParameterError
+from swarmdelay.jsonable import to_jsonable
+from swarmdelay.progress import CountProgress, Progress
 
 # help text per parameter (the docstring of params.py, one line each)
 PARAM_HELP = {
@@ -72,7 +74,7 @@ def _kappa_value(text: str) -> Any:
 
 
 def _param_type(name: str):
-    from ..params import SwarmParams
+    from swarmdelay.params import SwarmParams
     default = {f.name: f.default for f in fields(SwarmParams)}[name]
     if name == "k":
         return _k_value
@@ -92,7 +94,7 @@ def add_config_argument(parser: argparse.ArgumentParser) -> None:
 
 def add_param_flags(parser: argparse.ArgumentParser, names: Iterable[str] | None = None) -> None:
     """One flag per SwarmParams field (or the listed ones); default: not given."""
-    from ..params import PARAM_FIELDS, SwarmParams
+    from swarmdelay.params import PARAM_FIELDS, SwarmParams
     defaults = {f.name: f.default for f in fields(SwarmParams)}
     group = parser.add_argument_group("model parameters (override the config file)")
     for name in names or PARAM_FIELDS:
@@ -143,7 +145,7 @@ def resolve(args: argparse.Namespace, options: dict[str, Any] | None = None):
     -------
     (SwarmParams, dict of options)
     """
-    from ..params import PARAM_FIELDS, SwarmParams, unwrap_ros_params_file
+    from swarmdelay.params import PARAM_FIELDS, SwarmParams, unwrap_ros_params_file
     options = dict(options or {})
     values: dict[str, Any] = {}
     source = "command line"
@@ -185,87 +187,47 @@ def emit_json(summary: dict[str, Any], stream=None) -> None:
     stream.flush()
 
 
-def to_jsonable(obj: Any) -> Any:
-    """numpy scalars/arrays -> Python; NaN/inf -> None (JSON has neither)."""
-    import numpy as np
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
-class Progress:
-    """Throttled progress lines on stderr: ``label  42%  t=126/300  ... ETA 8s``.
-
-    On a terminal the line is redrawn in place; otherwise one line every ``interval``
-    seconds (so logs of CI runs stay short).
-    """
-
-    def __init__(self, label: str, enabled: bool = True, interval: float = 1.0, unit_dt: float = 1.0):
-        self.label = label
-        self.enabled = enabled
-        self.interval = interval if sys.stderr.isatty() else max(interval, 5.0)
-        self.unit_dt = unit_dt
-        self.start = time.perf_counter()
-        self._last = -math.inf
-        self._tty = sys.stderr.isatty()
-        self._done = False
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        final = done >= total
-        if (not final and now - self._last < self.interval) or (final and self._done):
-            return
-        self._done = final
-        self._last = now
-        elapsed = now - self.start
-        rate = done / elapsed if elapsed > 0 else float("inf")
-        eta = (total - done) / rate if rate > 0 and math.isfinite(rate) else float("nan")
-        msg = self.line(done, total, rate, elapsed, eta)
-        if self._tty:
-            sys.stderr.write("\r" + msg + ("\n" if final else ""))
-        else:
-            sys.stderr.write(msg + "\n")
-        sys.stderr.flush()
-
-    def line(self, done: int, total: int, rate: float, elapsed: float, eta: float) -> str:
-        """The text of one progress line (subclasses count other things than steps)."""
-        pct = 100.0 * done / total if total else 100.0
-        return (f"{self.label} {pct:5.1f}%  t={done * self.unit_dt:.6g}/{total * self.unit_dt:.6g}"
-                f"  {rate:,.0f} steps/s  elapsed {elapsed:.1f}s  ETA {eta:.0f}s")
-
-
 def log(msg: str, quiet: bool = False) -> None:
     if not quiet:
         print(msg, file=sys.stderr, flush=True)
 
 
+def _existing_ancestor(path: Path) -> Path:
+    anc = path
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    return anc
+
+
 def check_writable(path: str | Path, what: str = "output") -> Path:
-    """Fail early (before a long run) when ``path`` cannot be written."""
+    """Fail early (before any work) when the file ``path`` cannot be written."""
+    import os
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
-    if not parent.exists():
-        raise ConfigError(f"{what} {str(path)!r}: directory {str(parent)!r} does not exist")
     if path.is_dir():
         raise ConfigError(f"{what} {str(path)!r} is a directory")
-    import os
+    if not parent.is_dir():
+        anc = _existing_ancestor(parent)
+        if anc.exists() and not anc.is_dir():
+            raise ConfigError(f"{what} {str(path)!r}: {str(anc)!r} is a file, not a directory")
+        raise ConfigError(f"{what} {str(path)!r}: directory {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
         raise ConfigError(f"{what} {str(path)!r}: not writable")
     return path
 
 
+def check_output_dir(path: str | Path, what: str = "output directory") -> Path:
+    """Fail early when the directory ``path`` can be neither used nor created."""
+    import os
+    path = Path(path)
+    anc = _existing_ancestor(path)
+    if not anc.is_dir():
+        raise ConfigError(f"{what} {str(path)!r}: {str(anc)!r} is a file, not a directory")
+    if not os.access(anc, os.W_OK):
+        raise ConfigError(f"{what} {str(path)!r}: {str(anc)!r} is not writable")
+    return path
+
+
 __all__ = ["add_config_argument", "add_param_flags", "add_output_flags", "resolve",
-           "emit_json", "to_jsonable", "Progress", "log", "check_writable", "load_yaml",
+           "emit_json", "to_jsonable", "Progress", "CountProgress", "log", "check_writable", "check_output_dir", "load_yaml",
            "ParameterError", "ConfigError"]

@@ -12,7 +12,7 @@ import random
 import tempfile
 from pathlib import Path
 
-from .errors import SwarmError
+from swarmdelay.errors import SwarmError
 
 LOCK_DIR = Path(tempfile.gettempdir()) / "swarmdelay-domains"
 DOMAIN_RANGE = range(1, 101)

@@ -28,21 +28,21 @@ def register(sub) -> None:
 
 def load_source(path: str):
     """A recorded run -> (Trajectory, info dict with truncated/problem/run_info/status)."""
-    from ..errors import DataError
+    from swarmdelay.errors import DataError
     src = Path(path)
     if not src.exists():
         raise DataError(f"{path!r}: no such file")
     with open(src, "rb") as fh:
         head = fh.read(8)
     if head.startswith(b"\x89MCAP"):
-        from swarm_monitor.bagread import read_run
+        from swarmdelay.recording.bagread import read_run
         rec = read_run(src)
         return rec.trajectory, {"format": "mcap", "truncated": rec.truncated,
                                 "problem": rec.bag.problem, "run_info": rec.run_info,
                                 "recorded_status": rec.status,
                                 "recorded_crossings": int(len(rec.crossings_t))}
     if head.startswith(b"PK"):
-        from ..trajectory import load_trajectory
+        from swarmdelay.trajectory import load_trajectory
         return load_trajectory(src), {"format": "npz", "truncated": False, "problem": None}
     raise DataError(f"{path!r}: neither an MCAP bag nor an .npz trajectory")
 
@@ -69,19 +69,16 @@ def human(summary: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import ConfigError
+    from swarmdelay.errors import ConfigError
     if args.export:
         common.check_writable(args.export, "--export")
     if args.plots:
-        d = Path(args.plots)
-        if d.exists() and not d.is_dir():
-            raise ConfigError(f"--plots {args.plots!r} is a file, not a directory")
-        common.check_writable(d / "x.png" if d.exists() else d, "--plots")
+        common.check_output_dir(args.plots, "--plots")
     traj, info = load_source(args.source)
     if info["truncated"]:
         print(f"swarm analyze: warning: {args.source}: {info['problem']}; analysing what is there",
               file=sys.stderr)
-    from ..analysis import analyze_run
+    from swarmdelay.analysis import analyze_run
     try:
         summary = analyze_run(traj.com_t, traj.com, traj.com_velocity, traj.t, traj.positions,
                               traj.velocities, args.transient, traj.delayed_fraction)
@@ -93,10 +90,10 @@ def run(args: argparse.Namespace) -> int:
                        "t_first": float(traj.com_t[0]), "t_last": float(traj.com_t[-1])},
            "export": args.export, "plots": None}
     if args.export:
-        from ..trajectory import save_trajectory
+        from swarmdelay.trajectory import save_trajectory
         save_trajectory(args.export, traj)
     if args.plots:
-        from ..figures import write_run_figures
+        from swarmdelay.figures import write_run_figures
         common.log(f"analyze: writing figures into {args.plots}", args.quiet)
         out["plots"] = [str(p) for p in write_run_figures(traj, args.plots, summary)]
     if args.json:

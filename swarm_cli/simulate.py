@@ -64,7 +64,7 @@ def _f(x) -> str:
 
 def run(args: argparse.Namespace) -> int:
     params, opts = common.resolve(args, OPTIONS)
-    from ..errors import ConfigError
+    from swarmdelay.errors import ConfigError
     save_every = opts["save_every"]
     if not isinstance(save_every, int) or isinstance(save_every, bool) or save_every < 1:
         raise ConfigError(f"invalid save_every={save_every!r}: must be an integer >= 1")
@@ -72,16 +72,16 @@ def run(args: argparse.Namespace) -> int:
         common.check_writable(opts["out"], "--out")
     if opts["bag"]:
         common.check_writable(opts["bag"], "--bag")
-    from ..analysis import summarize
-    from ..simulator import Simulator
-    from ..trajectory import save_trajectory
+    from swarmdelay.analysis import summarize
+    from swarmdelay.simulator import Simulator
+    from swarmdelay.trajectory import save_trajectory
     sim = Simulator(params)  # builds the initial condition: bad init files fail here
     common.log(f"simulate: N={params.n_agents} eps={params.eps} t_end={params.t_end} "
                f"dt={params.dt} ({params.n_steps} steps, {params.integrator})", args.quiet)
     progress = common.Progress("simulate", enabled=not args.quiet, unit_dt=params.dt)
     recorder = None
     if opts["bag"]:  # the recording lives on the ROS side of the project (no rclpy needed)
-        from swarm_monitor.recorder import SwarmRecorder, record_simulation
+        from swarmdelay.recording.recorder import SwarmRecorder, record_simulation
         recorder = SwarmRecorder(opts["bag"], params, {"source": "swarm simulate",
                                  "layout": "in-process simulator", "record_every": save_every})
     try:

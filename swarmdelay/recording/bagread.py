@@ -1,6 +1,6 @@
 """Reading swarm bags back: MCAP -> the trajectory arrays of :mod:`swarmdelay.trajectory`.
 
-Pure ``mcap`` reading and the rclpy-free decoders of :mod:`swarm_monitor.messages`; no ROS
+Pure ``mcap`` reading and the rclpy-free decoders of :mod:`swarmdelay.recording.messages`; no ROS
 installation is needed. The file is scanned record by record from the start, so a bag
 whose writer was killed (no summary, no footer, maybe half a chunk at the end) reads up to
 its last complete chunk; :attr:`BagContents.truncated` says so and
@@ -8,7 +8,7 @@ its last complete chunk; :attr:`BagContents.truncated` says so and
 
 Times: stamps are nanoseconds of simulated time; when the bag says which ``dt`` the run
 used (``swarm_params``), they are put back on the step grid ``k * dt``
-(:func:`~swarm_monitor.messages.snap_times`), so the arrays equal those of the run.
+(:func:`~swarmdelay.recording.messages.snap_times`), so the arrays equal those of the run.
 """
 from __future__ import annotations
 
@@ -19,9 +19,9 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from swarmdelay.errors import DataError
-from swarmdelay.params import SwarmParams
-from swarmdelay.trajectory import Trajectory
+from ..errors import DataError
+from ..params import SwarmParams
+from ..trajectory import Trajectory
 
 from . import messages as msgs
 from . import topics

@@ -44,11 +44,11 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import os
-    from ..errors import ConfigError
+    from swarmdelay.errors import ConfigError
     params, opts = common.resolve(args, OPTIONS)
     record_every = opts["record_every"]
     if args.params_from:
-        from swarm_monitor.bagread import scan_bag
+        from swarmdelay.recording.bagread import scan_bag
         bag = scan_bag(args.params_from, topics_wanted=[])
         if bag.params is None:
             raise ConfigError(f"bag {args.params_from!r} holds no swarm_params metadata")
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm_ros.runtime import drain, init_context, lean_node_options, make_executor
     recorder = None
     if opts["out"]:
-        from swarm_monitor.recorder import SwarmRecorder
+        from swarmdelay.recording.recorder import SwarmRecorder
         recorder = SwarmRecorder(opts["out"], params, {"source": "swarm monitor",
                                                        "record_every": record_every})
     ctx = init_context([])

@@ -4,7 +4,7 @@ What rosbag2 (Jazzy, ``rosbag2_storage_mcap``) writes, and so what this writes:
 
 * header profile ``ros2``;
 * one schema per message type: name ``pkg/msg/Type``, encoding ``ros2msg``, data the
-  complete definition (:func:`swarm_monitor.rosidl.ros2msg_schema`);
+  complete definition (:func:`swarmdelay.recording.rosidl.ros2msg_schema`);
 * one channel per topic: the fully qualified topic name, message encoding ``cdr``, metadata
   ``offered_qos_profiles`` (YAML list of the publishers' QoS, string enums as rosbag2
   metadata version 9 writes them) and ``topic_type_hash`` (RIHS01);
@@ -15,11 +15,11 @@ What rosbag2 (Jazzy, ``rosbag2_storage_mcap``) writes, and so what this writes:
 Crash safety: the file is written in place (a killed run must leave its bag under the name
 the user gave) through an unbuffered stream, so each chunk is handed to the operating system
 as soon as it is complete. A process killed mid-run therefore leaves every completed chunk
-readable (:mod:`swarm_monitor.bagread` scans such a file). Chunks are small
+readable (:mod:`swarmdelay.recording.bagread` scans such a file). Chunks are small
 (``chunk_size``, 256 KiB by default) and a chunk is also closed when it has been open for
 ``flush_interval`` seconds of wall time, so a slow run loses at most that much.
 
-Metadata records ``swarm_params`` and ``swarm_run`` (:mod:`swarm_monitor.topics`) say how
+Metadata records ``swarm_params`` and ``swarm_run`` (:mod:`swarmdelay.recording.topics`) say how
 the bag was made; :func:`encode_metadata` stores each value as JSON text.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-from swarmdelay.errors import DataError, SwarmError
+from ..errors import DataError, SwarmError
 
 from . import rosidl
 
@@ -154,7 +154,7 @@ def parse_qos_yaml(text: str) -> list[QosProfile]:
 
 def encode_metadata(values: Mapping[str, Any]) -> dict[str, str]:
     """A mapping -> MCAP metadata (str -> str), each value as JSON text."""
-    from swarmdelay.cli.common import to_jsonable  # noqa: WPS433 (light module)
+    from ..jsonable import to_jsonable
     return {str(k): json.dumps(to_jsonable(v)) for k, v in values.items()}
 
 
@@ -226,7 +226,7 @@ class BagWriter:
                  compression: str = "zstd", flush_interval: float = 1.0,
                  library: str | None = None):
         from mcap.writer import CompressionType, Writer
-        from swarmdelay import __version__
+        from .. import __version__
         kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                  "none": CompressionType.NONE}
         if compression not in kinds:
@@ -294,7 +294,7 @@ class BagWriter:
         Parameters
         ----------
         data : CDR bytes (``rclpy.serialization.serialize_message`` or
-            :mod:`swarm_monitor.messages` ``encode_*``)
+            :mod:`swarmdelay.recording.messages` ``encode_*``)
         log_time_ns : the message stamp (simulated time) in ns
         publish_time_ns : when it was sent (default: the stamp)
         """

@@ -35,14 +35,14 @@ def run(args: argparse.Namespace) -> int:
     opts = ReplayOptions(rate=args.rate, loop=args.loop,
                          topics=tuple(args.topics) if args.topics else None,
                          start=args.start, end=args.end, wait_subscribers=args.wait_subscribers)
-    from swarm_monitor.bagread import bag_info
-    from ..errors import ConfigError
+    from swarmdelay.recording.bagread import bag_info
+    from swarmdelay.errors import ConfigError
     recorded = bag_info(args.bag).topics  # fail on a bad bag or topic before any ROS start-up
     unknown = sorted(set(opts.topics or ()) - set(recorded))
     if unknown:
         raise ConfigError(f"topic(s) {', '.join(unknown)} not in the bag; it has "
                           f"{', '.join(sorted(recorded))}")
-    from ._progress import CountProgress
+    from swarmdelay.progress import CountProgress
     progress = CountProgress("replay", "message", enabled=not args.quiet)
     common.log(f"replay: {args.bag} at rate {args.rate:g}" + (" (looping)" if args.loop else ""),
                args.quiet)

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from swarmdelay.analysis import analyze_run
+from ..trajectory import Trajectory
+from .summary import summarize
 
 #: the live classification is due every this many simulated time units
 STATUS_EVERY = 50.0
@@ -27,7 +28,7 @@ STATUS_EVERY = 50.0
 #: window, once); measured: over 100,000 steps the monitor's resident memory grew by 42 MB
 #: when every status analysed the whole half-run so far
 LIVE_WINDOW = 200.0
-from swarmdelay.analysis.poincare import locate_crossing
+from .poincare import locate_crossing
 
 
 class LiveAnalysis:
@@ -127,15 +128,14 @@ class LiveAnalysis:
         return [(float(tc), val)]
 
     # ---- output ----------------------------------------------------------------------
-    def arrays(self) -> dict[str, np.ndarray]:
-        """What has been taken so far, in the trajectory (npz) layout."""
+    def trajectory(self, params=None) -> Trajectory:
+        """What has been taken so far, as the run record (views, not copies)."""
         s, j = self.steps_done, self.snapshots
-        return {
-            "t": self.dt * self.record_every * np.arange(j),
-            "positions": self.positions[:j], "velocities": self.velocities[:j],
-            "com_t": self.dt * np.arange(s), "com": self.com[:s],
-            "com_velocity": self.com_velocity[:s], "delayed_fraction": self.delayed_fraction[:s],
-        }
+        return Trajectory(t=self.dt * self.record_every * np.arange(j),
+                          positions=self.positions[:j], velocities=self.velocities[:j],
+                          com_t=self.dt * np.arange(s), com=self.com[:s],
+                          com_velocity=self.com_velocity[:s],
+                          delayed_fraction=self.delayed_fraction[:s], params=params)
 
     def due_status(self, t: float) -> dict[str, Any] | None:
         """The live summary when one is due at time ``t`` (every STATUS_EVERY), else None."""
@@ -149,6 +149,4 @@ class LiveAnalysis:
 
     def summary(self, transient: float | None = None) -> dict[str, Any]:
         """:func:`analyze_run` of everything so far (``transient`` default: half)."""
-        a = self.arrays()
-        return analyze_run(a["com_t"], a["com"], a["com_velocity"], a["t"], a["positions"],
-                           a["velocities"], transient, a["delayed_fraction"])
+        return summarize(self.trajectory(), transient)

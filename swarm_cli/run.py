@@ -74,7 +74,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import ConfigError
+    from swarmdelay.errors import ConfigError
     params, opts = common.resolve(args, OPTIONS)
     if args.per_agent:
         opts["agents_per_node"] = 1
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         if opts[key]:
             common.check_writable(opts[key], f"--{key}")
     # build the initial condition here once, so a bad one fails before any process starts
-    from ..initial import initial_state
+    from swarmdelay.initial import initial_state
     initial_state(params)
     if args.write_params:
         return _write_params_only(args.write_params, params, settings, layout, opts)
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
     from swarm_ros.launcher import Launcher, child_env, describe_params
     from swarm_ros.rosparams import write_params_file
-    from ..domains import lease_domain
+    from swarm_ros.domains import lease_domain
 
     lease = lease_domain(opts["domain_id"])
     workdir = Path(tempfile.mkdtemp(prefix="swarm-run-"))
@@ -189,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _netns_prefixes(opts) -> tuple[list[str], list[list[str]]]:
     """argv prefixes that start processes inside Linux network namespaces."""
-    from ..errors import ConfigError
+    from swarmdelay.errors import ConfigError
     names = [n for n in (opts["agent_netns"] or "").split(",") if n.strip()]
     if not (opts["core_netns"] or names):
         return [], [[]]

@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarm_ros</name>
+  <version>0.1.0</version>
+  <description>ROS glue shared by the swarmdelay nodes: wire format, QoS, parameters, layout, launcher, domain leases, shared-memory cleanup</description>
+  <maintainer email="maintainers@swarmdelay.invalid">swarmdelay maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>swarmdelay</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
