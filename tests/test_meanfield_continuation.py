@@ -41,7 +41,8 @@ def test_torus_locus_sharp_h_does_not_depend_on_eps():
     a_values = np.linspace(0.8, 1.6, 5)
     loci = [torus_locus(MeanFieldParams(a=0.8, tau=7.0, eps=e, k=None), a_values, (5.0, 9.0), n_scan=6)
             for e in (0.01, 0.5)]
-    t1, t2 = loci[0][0].tau, loci[1][0].tau
+    t1, t2 = ([p.orbit.params.tau for p in loci[i][0].points] for i in (0, 1))
+    t1, t2 = np.array(t1), np.array(t2)
     assert t1.size == 5 and np.allclose(t1, t2, atol=1e-9)
     assert np.all(np.diff(t1) < 0)  # larger coupling: smaller delay
 
@@ -50,7 +51,7 @@ def test_torus_locus_points_are_torus_points():
     curves = torus_locus(MeanFieldParams(a=1.0, tau=7.0, eps=0.1, k=100.0), [1.0, 1.2, 1.4], (5.0, 9.0), n_scan=6)
     pts = [c for c in curves if len(c.points) == 3][0].points
     for p in pts:
-        c = p.orbit()
+        c = p.orbit
         assert c.residual() < 1e-12
         assert abs(abs(p.multiplier) - 1.0) < 1e-9
 
@@ -58,8 +59,8 @@ def test_torus_locus_points_are_torus_points():
 def test_hopf_locus_points_are_hopf_points():
     from swarmdelay.meanfield.equilibria import translating_states, _critical_pair
     curves = hopf_locus(MeanFieldParams(a=0.68, tau=1.5, eps=0.25, k=100.0), [0.68, 0.8, 1.0], (0.5, 3.0))
-    assert curves and len(curves[0]) == 3
-    for p in curves[0]:
+    assert curves and len(curves[0].points) == 3
+    for p in curves[0].points:
         st = min(translating_states(MeanFieldParams(a=p.a, tau=p.tau, eps=p.eps, k=p.k)),
                  key=lambda s: abs(s.speed - p.speed))
         assert abs(_critical_pair(st).real) < 1e-8

@@ -89,6 +89,14 @@ class CircularOrbit:
     def speed_range(self) -> tuple[float, float]:
         return self.rho * self.omega, self.rho * self.omega
 
+    def describe(self) -> dict:
+        """The circle's entries in a special point's summary (with all its multipliers,
+        trivial ones included)."""
+        mults = [complex(m) for m in self.multipliers(11)] if self.rho > 1e-9 else []
+        return {"family": "circle", "period": self.period, "omega": self.omega,
+                "amplitude": self.rho, "norm": self.norm,
+                "multipliers": [[m.real, m.imag] for m in mults]}
+
     def __call__(self, t):
         t = np.asarray(t, float)
         c, s = np.cos(self.omega * t), np.sin(self.omega * t)
@@ -213,11 +221,3 @@ def circular_orbits(params: MeanFieldParams, n_grid: int = 3000) -> list[Circula
         if orb.residual() < 1e-9:
             out.append(orb)
     return sorted(out, key=lambda o: -o.omega)
-
-
-def multiplier_kind(lam: complex, tol: float = 1e-7) -> str:
-    """``torus`` for a complex multiplier, ``period_doubling`` for a real negative one,
-    ``branch_point`` for a real positive one."""
-    if abs(lam.imag) > tol * max(1.0, abs(lam)):
-        return "torus"
-    return "period_doubling" if lam.real < 0 else "branch_point"

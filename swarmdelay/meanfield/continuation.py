@@ -27,7 +27,6 @@ points.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -36,72 +35,12 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError
 from .floquet import floquet
+from .framework import KINDS, Branch, Point, SpecialPoint, illinois, multiplier_kind  # noqa: F401 (KINDS re-exported)
 from .orbits import ConvergenceError, OrbitSystem, PeriodicOrbit, newton, remesh
 from .params import CollocationSettings, ContinuationSettings
 
-KINDS = ("fold", "torus", "period_doubling", "branch_point", "hopf")
 #: a multiplier with |Im| below this (relative) counts as real
 _REAL_TOL = 1e-6
-
-
-@dataclass
-class BranchPoint:
-    """One point of a branch: the orbit, its free-parameter value and its stability."""
-
-    orbit: PeriodicOrbit
-    p: float
-    tangent_p: float
-    multipliers: np.ndarray              # nontrivial multipliers, decreasing modulus
-    trivial_error: float
-    blocks: np.ndarray                   # which block each multiplier belongs to
-
-    @property
-    def stable(self) -> bool:
-        return bool(self.multipliers.size == 0 or abs(self.multipliers[0]) < 1.0)
-
-    @property
-    def n_unstable(self) -> int:
-        return int(np.sum(np.abs(self.multipliers) > 1.0))
-
-
-@dataclass
-class SpecialPoint:
-    """A located bifurcation: ``kind`` in KINDS, the orbit there and its multipliers."""
-
-    kind: str
-    orbit: PeriodicOrbit
-    multipliers: np.ndarray
-    critical: complex
-    free: str
-    block: str = "full"
-    located: bool = True
-
-    def to_dict(self) -> dict:
-        p = self.orbit.params
-        return {"kind": self.kind, "a": p.a, "tau": p.tau, "eps": p.eps, "k": p.k,
-                "period": self.orbit.period, "amplitude": self.orbit.amplitude,
-                "norm": self.orbit.norm, "drift": list(np.atleast_1d(self.orbit.drift)),
-                "block": self.block, "located": self.located,
-                "critical_multiplier": [self.critical.real, self.critical.imag],
-                "multipliers": [[complex(m).real, complex(m).imag] for m in self.multipliers]}
-
-
-@dataclass
-class Branch:
-    """Result of :func:`continue_orbit`: points in order, special points, how it ended."""
-
-    free: str
-    points: list[BranchPoint] = field(default_factory=list)
-    special: list[SpecialPoint] = field(default_factory=list)
-    message: str = ""
-
-    @property
-    def p(self) -> np.ndarray:
-        return np.array([q.p for q in self.points])
-
-    @property
-    def stable(self) -> np.ndarray:
-        return np.array([q.stable for q in self.points])
 
 
 def stability(orbit: PeriodicOrbit, n_keep: int = 8):
@@ -161,16 +100,14 @@ class _Stepper:
 
 
 def _crossing_kind(lam: complex) -> str:
-    if abs(lam.imag) > _REAL_TOL * max(1.0, abs(lam)):
-        return "torus"
-    return "period_doubling" if lam.real < 0 else "branch_point"
+    return multiplier_kind(lam, _REAL_TOL)
 
 
 def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
                    p_range: tuple[float, float] = (0.0, math.inf), direction: int = 1,
                    settings: ContinuationSettings | None = None,
                    collocation: CollocationSettings | None = None,
-                   progress: Callable[[BranchPoint], None] | None = None,
+                   progress: Callable[[Point], None] | None = None,
                    locate: bool = True, max_period: float = 200.0) -> Branch:
     """Follow the family of ``orbit`` in parameter ``free`` within ``p_range``.
 
@@ -183,7 +120,7 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
         The continuation stops when the parameter leaves this interval.
     direction : +1 or -1
         Initial direction of the parameter.
-    progress : callable(BranchPoint), optional
+    progress : callable(Point), optional
         Called after every accepted point.
     locate : bool
         Locate special points accurately (else only detected, at the nearer point).
@@ -194,6 +131,8 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
     Returns
     -------
     Branch
+        Its points carry the tangent's p component only (``tangent = [dp/ds]``);
+        ``success`` is False when the step size fell below ds_min or max_steps was hit.
     """
     settings = settings or ContinuationSettings()
     collocation = collocation or CollocationSettings()
@@ -208,7 +147,7 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
     def make_point(z_, t_):
         orb = st.system.orbit(z_)
         mults, blocks, err = stability(orb)
-        return BranchPoint(orb, float(z_[-1]), float(t_[-1]), mults, err, blocks)
+        return Point(orb, float(z_[-1]), np.array([float(t_[-1])]), mults, blocks, trivial_error=err)
 
     pt = make_point(z, t)
     branch.points.append(pt)
@@ -224,6 +163,7 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
             ds *= 0.5
             if ds < settings.ds_min:
                 branch.message = f"step size fell below ds_min at p={z[-1]:.8g}"
+                branch.success = False
                 break
             continue
         t_new = st.tangent(z_new, t)
@@ -273,6 +213,7 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
                 t = st.tangent(z, None)
     else:
         branch.message = f"max_steps={settings.max_steps} reached at p={z[-1]:.8g}"
+        branch.success = False
     return branch
 
 
@@ -290,25 +231,24 @@ def _nearest(mults, blocks, block, kind=None):
     return best
 
 
-def _n_out(pt: BranchPoint, block: str) -> int:
+def _n_out(pt: Point, block: str) -> int:
     return int(np.sum((np.abs(pt.multipliers) > 1.0) & (pt.blocks == block)))
 
 
-def _detect(st: _Stepper, a: BranchPoint, b: BranchPoint, za, zb, ta, tb,
+def _detect(st: _Stepper, a: Point, b: Point, za, zb, ta, tb,
             settings: ContinuationSettings) -> list[SpecialPoint]:
     """Special points between two consecutive branch points (see module docstring)."""
     found = []
+    sides = {"n_unstable_before": a.n_unstable, "n_unstable_after": b.n_unstable}
     fold = a.tangent_p * b.tangent_p < 0
     if fold:
-        try:
-            found.append(_locate_fold(st, za, zb, ta, settings))
-        except (ConvergenceError, RuntimeError, np.linalg.LinAlgError):
+        sp_ = _locate_fold(st, za, zb, ta, settings)
+        if sp_ is None:
             near = a if abs(a.tangent_p) < abs(b.tangent_p) else b
             lam = complex(near.multipliers[np.argmin(np.abs(near.multipliers - 1.0))]) \
                 if near.multipliers.size else 1.0 + 0j
-            sp_ = SpecialPoint("fold", near.orbit, near.multipliers, lam, st.free, "full")
-            sp_.located = False
-            found.append(sp_)
+            sp_ = SpecialPoint("fold", near.orbit, st.free, lam, near.multipliers, located=False)
+        found.append(sp_)
     for block in sorted(set(a.blocks) | set(b.blocks)):
         na, nb = _n_out(a, block), _n_out(b, block)
         if na == nb:
@@ -326,9 +266,11 @@ def _detect(st: _Stepper, a: BranchPoint, b: BranchPoint, za, zb, ta, tb,
             sp_ = _locate_crossing(st, za, zb, abs(la) - 1.0, abs(lb) - 1.0, kind, block, settings)
         if sp_ is None:  # not bracketed by one multiplier: report at the nearer point
             near = a if abs(abs(la or 0) - 1) < abs(abs(lb or 0) - 1) else b
-            sp_ = SpecialPoint(kind, near.orbit, near.multipliers, lam, st.free, block)
-            sp_.located = False
+            sp_ = SpecialPoint(kind, near.orbit, st.free, lam, near.multipliers, block=block,
+                               located=False)
         found.append(sp_)
+    for sp_ in found:
+        sp_.n_unstable_before, sp_.n_unstable_after = sides["n_unstable_before"], sides["n_unstable_after"]
     return found
 
 
@@ -339,30 +281,17 @@ def _point_on_chord(st: _Stepper, za, zb, sigma):
     return z
 
 
-def _illinois(fun, fa, fb, tol_p, za, zb, max_iter=40):
-    """Root of fun(sigma) on [0, 1] given f(0) = fa, f(1) = fb (opposite signs)."""
-    s0, s1, f0, f1 = 0.0, 1.0, fa, fb
-    side = 0
-    best = None
-    span = abs(zb[-1] - za[-1])
-    for _ in range(max_iter):
-        s = s1 - f1 * (s1 - s0) / (f1 - f0) if f1 != f0 else 0.5 * (s0 + s1)
-        if not 0.0 < s < 1.0 or not math.isfinite(s):
-            s = 0.5 * (s0 + s1)
-        fs, payload = fun(s)
-        best = payload
-        if fs == 0.0 or abs(s1 - s0) * span < tol_p:
-            break
-        if fs * f1 < 0:
-            s0, f0 = s1, f1
-            side = 0
-        else:
-            f0 = f0 * 0.5 if side == -1 else f0
-            side = -1
-        s1, f1 = s, fs
-        if abs(fs) < 1e-13:
-            break
-    return best
+_LOCATE_FAILURES = (ConvergenceError, RuntimeError, np.linalg.LinAlgError)
+
+
+def _locate(fun, fa, fb, za, zb, settings):
+    """The shared locator on the chord from za to zb; None when it fails."""
+    try:
+        res = illinois(fun, fa, fb, tol=settings.locate_tol, scale=abs(zb[-1] - za[-1]),
+                       ftol=1e-13, max_iter=40)
+    except _LOCATE_FAILURES:
+        return None
+    return res.payload if res.success else None
 
 
 def _locate_crossing(st, za, zb, fa, fb, kind, block, settings):
@@ -374,14 +303,11 @@ def _locate_crossing(st, za, zb, fa, fb, kind, block, settings):
         if lam is None:
             return float("nan"), None
         return abs(lam) - 1.0, (orb, mults, lam)
-    try:
-        res = _illinois(fun, fa, fb, settings.locate_tol, za, zb)
-    except (ConvergenceError, RuntimeError, np.linalg.LinAlgError):
-        return None
+    res = _locate(fun, fa, fb, za, zb, settings)
     if res is None:
         return None
     orb, mults, lam = res
-    return SpecialPoint(kind, orb, mults, lam, st.free, block)
+    return SpecialPoint(kind, orb, st.free, lam, mults, block=block)
 
 
 def _locate_fold(st, za, zb, ta, settings):
@@ -390,9 +316,13 @@ def _locate_fold(st, za, zb, ta, settings):
         t = st.tangent(z, ta)
         orb = st.system.orbit(z)
         return t[-1], orb
-    fa = ta[-1]
-    tb = st.tangent(zb, ta)
-    orb = _illinois(fun, fa, tb[-1], settings.locate_tol, za, zb)
+    try:
+        tb = st.tangent(zb, ta)
+    except _LOCATE_FAILURES:
+        return None
+    orb = _locate(fun, ta[-1], tb[-1], za, zb, settings)
+    if orb is None:
+        return None
     mults, blocks, _ = stability(orb)
     lam = complex(mults[np.argmin(np.abs(mults - 1.0))]) if mults.size else 1.0 + 0j
-    return SpecialPoint("fold", orb, mults, lam, st.free, "full")
+    return SpecialPoint("fold", orb, st.free, lam, mults)

@@ -16,7 +16,8 @@ from typing import Callable
 
 import numpy as np
 
-from .continuation import Branch, continue_orbit
+from .continuation import continue_orbit
+from .framework import Branch
 from .integrate import line_history, simulate
 from .orbits import ConvergenceError, PeriodicOrbit, orbit_from_samples, solve_orbit
 from .params import CollocationSettings, ContinuationSettings, MeanFieldParams, SimulationSettings
@@ -89,8 +90,5 @@ def line_families(base: MeanFieldParams, tau_range: tuple[float, float], n_seeds
             if log:
                 log(f"  seed tau={tau:.4g}: continuation failed ({exc}); skipped")
             continue
-        br = Branch("tau", down.points[::-1] + up.points[1:], down.special + up.special,
-                    f"down: {down.message}; up: {up.message}")
-        br.special.sort(key=lambda s: s.orbit.params.tau)
-        fams.append(OrbitFamily(kind, br))
+        fams.append(OrbitFamily(kind, down.joined(up)))
     return fams

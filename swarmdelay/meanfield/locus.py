@@ -13,7 +13,7 @@ the predicted w and the critical exponent mu is followed by Newton's method on
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -22,54 +22,27 @@ from .characteristic import newton_root
 from .circle_families import circle_families
 from .circles import CircularOrbit, circle_equation, _rho_of
 from .equilibria import _critical_pair, translating_hopf_points, translating_states
+from .framework import Branch, SpecialPoint
 from .params import MeanFieldParams
 
 from scipy.optimize import brentq
 
 
-@dataclass
-class LocusPoint:
-    a: float
-    tau: float
-    eps: float
-    k: float | None
-    omega: float
-    rho: float
-    exponent: complex
-
-    @property
-    def period(self) -> float:
-        return 2.0 * math.pi / self.omega
-
-    @property
-    def multiplier(self) -> complex:
-        return complex(np.exp(self.exponent * self.period))
-
-    def orbit(self) -> CircularOrbit:
-        return CircularOrbit(MeanFieldParams(self.a, self.tau, self.eps, self.k), self.omega, self.rho)
-
-    def to_dict(self) -> dict:
-        lam = self.multiplier
-        return {"a": self.a, "tau": self.tau, "eps": self.eps, "k": self.k, "family": "circle",
-                "period": self.period, "omega": self.omega, "amplitude": self.rho,
-                "exponent": [self.exponent.real, self.exponent.imag],
-                "critical_multiplier": [lam.real, lam.imag]}
+def torus_point(orbit: CircularOrbit, exponent: complex) -> SpecialPoint:
+    """A torus point of a circle as a point of a locus (free parameter a)."""
+    with np.errstate(over="ignore"):
+        lam = complex(np.exp(exponent * orbit.period))
+    return SpecialPoint("torus", orbit, "a", lam, None, complex(exponent))
 
 
-@dataclass
-class LocusCurve:
-    """One curve of torus points, in the order of the a values."""
-
-    points: list[LocusPoint] = field(default_factory=list)
-    message: str = ""
-
-    @property
-    def a(self) -> np.ndarray:
-        return np.array([p.a for p in self.points])
-
-    @property
-    def tau(self) -> np.ndarray:
-        return np.array([p.tau for p in self.points])
+def locus_point_dict(pt: SpecialPoint) -> dict:
+    """Summary of one torus point of a locus: parameters, circle, exponent, multiplier."""
+    o = pt.orbit
+    p = o.params
+    return {"a": p.a, "tau": p.tau, "eps": p.eps, "k": p.k, "family": "circle",
+            "period": o.period, "omega": o.omega, "amplitude": o.rho,
+            "exponent": [pt.exponent.real, pt.exponent.imag],
+            "critical_multiplier": [pt.multiplier.real, pt.multiplier.imag]}
 
 
 def _circle_near(params: MeanFieldParams, w0: float, rel: float = 0.02) -> CircularOrbit | None:
@@ -131,8 +104,10 @@ def _correct(params: MeanFieldParams, tau0: float, w0: float, mu0: complex,
 
 def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
                 progress: Callable[[int, int], None] | None = None,
-                n_scan: int = 24) -> list[LocusCurve]:
-    """Curves of torus points of circles over ``a_values`` (increasing or decreasing).
+                n_scan: int = 24) -> list[Branch]:
+    """Curves of torus points of circles over ``a_values`` (increasing or decreasing),
+    each a :class:`~.framework.Branch` in a whose points are torus
+    :class:`~.framework.SpecialPoint` objects (``message`` says where a curve ended early).
 
     Parameters
     ----------
@@ -148,17 +123,15 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     a_values = [float(a) for a in a_values]
     total = len(a_values)
     fams = circle_families(base.replace(a=a_values[0]), "tau", tau_range, n_scan=n_scan)
-    curves: list[LocusCurve] = []
+    curves: list[Branch] = []
     for fam in fams:
         for sp in fam.special:
             if sp.kind != "torus":
                 continue
             o = sp.orbit
-            if any(abs(c.points[0].tau - o.params.tau) < 1e-8 for c in curves):
+            if any(abs(c.points[0].orbit.params.tau - o.params.tau) < 1e-8 for c in curves):
                 continue
-            c = LocusCurve([LocusPoint(o.params.a, o.params.tau, o.params.eps, o.params.k,
-                                       o.omega, o.rho, sp.exponent)])
-            curves.append(c)
+            curves.append(Branch("a", [torus_point(o, sp.exponent)]))
     if progress:
         progress(1, total)
     for j, a in enumerate(a_values[1:], start=1):
@@ -170,22 +143,23 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     return curves
 
 
-def _predict(hist: list[LocusPoint], a: float):
+def _predict(hist: list[SpecialPoint], a: float):
     last = hist[-1]
     if len(hist) < 2:
-        return last.tau, last.omega, last.exponent
+        return last.orbit.params.tau, last.orbit.omega, last.exponent
     prev = hist[-2]
-    s = (a - last.a) / (last.a - prev.a)
-    return (last.tau + s * (last.tau - prev.tau), last.omega + s * (last.omega - prev.omega),
+    s = (a - last.p) / (last.p - prev.p)
+    return (last.orbit.params.tau + s * (last.orbit.params.tau - prev.orbit.params.tau),
+            last.orbit.omega + s * (last.orbit.omega - prev.orbit.omega),
             last.exponent + s * (last.exponent - prev.exponent))
 
 
-def _advance(curve: LocusCurve, base: MeanFieldParams, a_target: float,
+def _advance(curve: Branch, base: MeanFieldParams, a_target: float,
              tau_range, max_halvings: int = 8) -> None:
     """Move the curve to a = a_target, halving the step in a when the corrector fails
     (the intermediate points serve as predictors only)."""
     hist = list(curve.points[-2:])
-    a_now = hist[-1].a
+    a_now = hist[-1].p
     step = a_target - a_now
     halvings = 0
     while abs(a_target - a_now) > 1e-14:
@@ -196,6 +170,7 @@ def _advance(curve: LocusCurve, base: MeanFieldParams, a_target: float,
             halvings += 1
             if halvings > max_halvings:
                 curve.message = f"lost at a={a:g}"
+                curve.success = False
                 return
             step *= 0.5
             continue
@@ -203,7 +178,7 @@ def _advance(curve: LocusCurve, base: MeanFieldParams, a_target: float,
         if not tau_range[0] <= tau <= tau_range[1]:
             curve.message = f"left the tau range at a={a:g}"
             return
-        pt = LocusPoint(a, tau, base.eps, base.k, orb.omega, orb.rho, mu)
+        pt = torus_point(orb, mu)
         hist = (hist + [pt])[-2:]
         a_now = a
     curve.points.append(hist[-1])
@@ -219,6 +194,11 @@ class HopfLocusPoint:
     k: float | None
     speed: float
     omega: float
+
+    @property
+    def p(self) -> float:
+        """The free parameter of the locus (a)."""
+        return self.a
 
     def to_dict(self) -> dict:
         return {"a": self.a, "tau": self.tau, "eps": self.eps, "k": self.k,
@@ -262,7 +242,7 @@ def _hopf_at(base: MeanFieldParams, a: float, tau0: float, speed0: float, tol: f
 
 
 def hopf_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
-               progress: Callable[[int, int], None] | None = None) -> list[list[HopfLocusPoint]]:
+               progress: Callable[[int, int], None] | None = None) -> list[Branch]:
     """Curves of Hopf points of translating states (onset of galloping) over a_values.
 
     Found by a scan in tau at the first a (:func:`~.equilibria.translating_hopf_points`),
@@ -272,21 +252,20 @@ def hopf_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     """
     a_values = [float(a) for a in a_values]
     starts = translating_hopf_points(base.replace(a=a_values[0]), tau_range)
-    curves = [[HopfLocusPoint(h.params.a, h.params.tau, h.params.eps, h.params.k, h.speed, h.omega)]
-              for h in starts]
-    done = [False] * len(curves)
+    curves = [Branch("a", [HopfLocusPoint(h.params.a, h.params.tau, h.params.eps, h.params.k,
+                                          h.speed, h.omega)]) for h in starts]
     for j, a in enumerate(a_values[1:], start=1):
-        for c, curve in enumerate(curves):
-            if not done[c]:
-                done[c] = not _advance_hopf(curve, base, a, tau_range)
+        for curve in curves:
+            if not curve.message:
+                _advance_hopf(curve, base, a, tau_range)
         if progress:
             progress(j + 1, len(a_values))
     return curves
 
 
-def _advance_hopf(curve: list, base: MeanFieldParams, a_target: float, tau_range,
-                  max_halvings: int = 8) -> bool:
-    hist = curve[-2:]
+def _advance_hopf(curve: Branch, base: MeanFieldParams, a_target: float, tau_range,
+                  max_halvings: int = 8) -> None:
+    hist = curve.points[-2:]
     a_now = hist[-1].a
     step = a_target - a_now
     halvings = 0
@@ -304,12 +283,14 @@ def _advance_hopf(curve: list, base: MeanFieldParams, a_target: float, tau_range
         if pt is None:
             halvings += 1
             if halvings > max_halvings:
-                return False
+                curve.message = f"lost at a={a:g}"
+                curve.success = False
+                return
             step *= 0.5
             continue
         if not tau_range[0] <= pt.tau <= tau_range[1]:
-            return False
+            curve.message = f"left the tau range at a={a:g}"
+            return
         hist = (hist + [pt])[-2:]
         a_now = a
-    curve.append(hist[-1])
-    return True
+    curve.points.append(hist[-1])

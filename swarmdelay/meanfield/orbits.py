@@ -36,6 +36,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError, SwarmError
 from .collocation import Mesh, evaluate
+from .framework import newton as _newton
 from .model import coupling, coupling_jacobian, heaviside_prime, propulsion_jacobian
 from .params import CollocationSettings, MeanFieldParams
 
@@ -129,6 +130,11 @@ class PeriodicOrbit:
         v = self._profile()[:, self.dim:]
         sp_ = np.linalg.norm(v, axis=1)
         return float(sp_.min()), float(sp_.max())
+
+    def describe(self) -> dict:
+        """The orbit's entries in a special point's summary."""
+        return {"period": self.period, "amplitude": self.amplitude, "norm": self.norm,
+                "drift": list(np.atleast_1d(self.drift))}
 
     def with_params(self, params: MeanFieldParams) -> "PeriodicOrbit":
         return replace(self, params=params)
@@ -354,39 +360,30 @@ class OrbitSystem:
         return res, Jm
 
 
+def _sparse_solve(J, rhs):
+    return spla.splu(J).solve(rhs)
+
+
 def newton(system: OrbitSystem, z0: np.ndarray, tol: float = 1e-10, max_iter: int = 20,
            extra=None) -> tuple[np.ndarray, int, float]:
-    """Newton's method on G(z) = 0 (square system, or square once ``extra`` adds rows).
+    """Newton's method (:func:`~.framework.newton`, sparse LU) on G(z) = 0 (square
+    system, or square once ``extra`` adds rows).
 
     ``extra(z) -> (rows_residual (k,), rows_jacobian (k, n_z))`` appends equations (the
     arclength condition of continuation). Returns (z, iterations, residual max-norm);
     raises ConvergenceError.
     """
-    z = np.array(z0, dtype=float)
-    last = np.inf
-    for it in range(1, max_iter + 1):
+    def fun(z):
         res, J = system.evaluate(z)
-        if extra is not None:
-            er, ej = extra(z)
-            res = np.concatenate([res, er])
-            J = sp.vstack([J, sp.csr_matrix(ej)]).tocsc()
-        else:
-            J = J.tocsc()
-        if not np.all(np.isfinite(res)):
-            raise ConvergenceError("non-finite residual in Newton's method")
-        try:
-            dz = spla.splu(J).solve(-res)
-        except RuntimeError as exc:  # exactly singular
-            raise ConvergenceError(f"singular Jacobian in Newton's method ({exc})") from None
-        z = z + dz
-        step = np.max(np.abs(dz))
-        if step < tol:
-            res, _ = system.evaluate(z, jacobian=False)
-            return z, it, float(np.max(np.abs(res[: res.size])))
-        if it > 3 and step > 10.0 * last:
-            break
-        last = step
-    raise ConvergenceError(f"Newton's method did not converge in {it} steps (last update {step:.2e})")
+        if extra is None:
+            return res, J.tocsc()
+        er, ej = extra(z)
+        return np.concatenate([res, er]), sp.vstack([J, sp.csr_matrix(ej)]).tocsc()
+    out = _newton(fun, z0, tol, max_iter, solve=_sparse_solve, diverge_after=3)
+    if not out.success:
+        raise ConvergenceError(out.message)
+    res, _ = system.evaluate(out.x, jacobian=False)
+    return out.x, out.iterations, float(np.max(np.abs(res)))
 
 
 def solve_orbit(guess: PeriodicOrbit, settings: CollocationSettings | None = None,
