@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 from pathlib import Path
 
 from . import common
@@ -173,8 +172,8 @@ def run_simulate(args) -> int:
     if not amp > 0:
         raise ParameterError("amplitude", amp, "must be > 0")
     plots = _plots_dir(args.plots)
-    from swarmdelay.meanfield import SimulationSettings, circle_history, line_history, simulate
-    from swarmdelay.meanfield.analysis import summarize_run
+    from swarmdelay.meanfield import SimulationSettings, circle_history, line_history
+    from swarmdelay.meanfield.reports import simulation_report
     settings = SimulationSettings(dt=_num("dt", args.dt), t_end=t_end, transient=transient)
     from swarmdelay.meanfield.integrate import delay_steps
     delay_steps(params, settings.dt)  # fail before any output
@@ -188,11 +187,8 @@ def run_simulate(args) -> int:
             r2, v2 = perp(t)
             return r1 + r2, v1 + v2
     common.log(f"meanfield simulate: {params.label()} dt={settings.dt:g} t_end={t_end:g}", args.quiet)
-    run = simulate(params, settings, hist)
-    summary = summarize_run(run)
-    out = {"command": "meanfield simulate", "success": run.success, "message": run.message,
-           "params": params.to_dict(), "settings": settings.to_dict(), "history": args.history,
-           **summary.to_dict(), "wall_time_s": run.wall_time, "plots": []}
+    rep = simulation_report(params, settings, hist, args.history)
+    out, run, summary = rep.to_dict(), rep.extra["run"], rep.extra["summary"]
     if plots:
         from swarmdelay.meanfield.plots import simulation_figure
         out["plots"].append(str(simulation_figure(run, summary, plots / f"simulate_{_tag(params)}.png")))
@@ -206,104 +202,26 @@ def run_simulate(args) -> int:
               f"frequency {f2}  ({run.wall_time:.2f} s)")
         for pth in out["plots"]:
             print(f"  plot {pth}")
-    return 0 if run.success else 1
+    return 0 if rep.success else 1
 
 
 # ---- branch ----------------------------------------------------------------------------
 
-def _circle_results(base, tau_range, quiet):
-    from swarmdelay.meanfield.circle_families import circle_families
-    fams = circle_families(base, "tau", tau_range)
-    families, special = [], []
-    for fam in fams:
-        pts = [{"tau": q.p, "norm": q.orbit.norm, "amplitude": q.orbit.rho, "period": q.orbit.period,
-                "stable": q.stable} for q in fam.points if tau_range[0] <= q.p <= tau_range[1]]
-        families.append({"family": "circle", "points": pts})
-        for s in fam.special:
-            if s.kind in ("translation", "range"):
-                continue
-            d = s.to_dict()
-            if s.kind == "hopf":
-                d["family"] = "circle (born at the rest state's Hopf)"
-            special.append(d)
-    common.log(f"    circles: {len(fams)} families, {len(special)} special points", quiet)
-    return families, special
-
-
-def _line_results(base, tau_range, n_seeds, coll, quiet):
-    from swarmdelay.meanfield.families import line_families
-    fams = line_families(base, tau_range, n_seeds, coll, log=lambda m: common.log(m, quiet))
-    families, special = [], []
-    for fam in fams:
-        pts = [{"tau": q.p, "norm": q.orbit.norm, "amplitude": q.orbit.amplitude,
-                "period": q.orbit.period, "drift": float(q.orbit.drift[0]), "stable": q.stable,
-                "dominant_multiplier": [complex(q.multipliers[0]).real, complex(q.multipliers[0]).imag]
-                if q.multipliers.size else None}
-               for q in fam.branch.points]
-        families.append({"family": fam.kind, "points": pts, "message": fam.branch.message})
-        for s in fam.branch.special:
-            d = s.to_dict()
-            d["family"] = fam.kind
-            special.append(d)
-    common.log(f"    line/galloping: {len(fams)} families, {len(special)} special points", quiet)
-    return families, special
-
-
-def _dedupe(special: list[dict]) -> list[dict]:
-    """Sorted by tau; one entry per (kind, family, tau to 1e-6) — a family met from two
-    seeds reports its special points twice."""
-    out = []
-    for d in sorted(special, key=lambda d: d["tau"]):
-        if any(o["kind"] == d["kind"] and o.get("family") == d.get("family")
-               and abs(o["tau"] - d["tau"]) < 1e-6 for o in out):
-            continue
-        out.append(d)
-    return out
-
-
 def run_branch(args) -> int:
-    from swarmdelay.errors import ParameterError
     a = _num("a", args.a)
     eps_list = _list("eps", args.eps)
     tau_range = _range("tau_range", args.tau_range)
     k = _k(args.k)
-    fams_wanted = {x.strip() for x in args.families.split(",") if x.strip()}
-    if not fams_wanted or not fams_wanted <= {"circle", "line"}:
-        raise ParameterError("families", args.families, "must be circle, line or circle,line")
+    from swarmdelay.meanfield.reports import branch_study, check_families
+    families = check_families(args.families.split(","))
     n_seeds = _int("seeds", args.seeds)
     plots = _plots_dir(args.plots)
     from swarmdelay.meanfield import CollocationSettings
-    from swarmdelay.meanfield.equilibria import rest_hopf_points, translating_hopf_points
     coll = CollocationSettings(intervals=_int("intervals", args.intervals), degree=_int("degree", args.degree))
-    for e in eps_list:
-        _params(a, tau_range[0], e, k)  # validate every eps before the long part
-    start = time.perf_counter()
-    results, notes = [], []
-    if k is None and "line" in fams_wanted:
-        notes.append("line/galloping orbits need a smooth H for Newton's method: skipped for the "
-                     "sharp step (circles are exact for either)")
-    for i, e in enumerate(eps_list):
-        base = _params(a, tau_range[0], e, k)
-        common.log(f"meanfield branch [{i + 1}/{len(eps_list)}] eps={e:g} a={a:g} {('k=%g' % k) if k else 'sharp'} "
-                   f"tau in [{tau_range[0]:g}, {tau_range[1]:g}]  ({time.perf_counter() - start:.0f}s)",
-                   args.quiet)
-        families, special = [], []
-        if "circle" in fams_wanted:
-            f_, s_ = _circle_results(base, tau_range, args.quiet)
-            families += f_; special += s_
-        special += [h.to_dict() for h in rest_hopf_points(base, tau_range)]
-        if k is not None:
-            special += [h.to_dict() for h in translating_hopf_points(base, tau_range)]
-        if "line" in fams_wanted and k is not None:
-            f_, s_ = _line_results(base, tau_range, n_seeds, coll, args.quiet)
-            families += f_; special += s_
-        special = _dedupe(special)
-        results.append({"eps": e, "families": families, "special_points": special})
-    wall = time.perf_counter() - start
-    out = {"command": "meanfield branch", "a": a, "k": k, "tau_range": list(tau_range),
-           "collocation": coll.to_dict(), "notes": notes, "results": results,
-           "special_points": [sp_ for r in results for sp_ in r["special_points"]],
-           "wall_time_s": wall, "plots": []}
+    rep = branch_study(a, eps_list, tau_range, k, sorted(families), n_seeds, coll,
+                       log=lambda m: common.log(m, args.quiet))
+    out = rep.to_dict()
+    results, notes, wall = out["results"], out["notes"], out["wall_time_s"]
     if plots:
         from swarmdelay.meanfield.plots import branch_figure
         tag = f"a{a:g}_{'sharp' if k is None else 'k%g' % k}"
@@ -328,7 +246,7 @@ def run_branch(args) -> int:
                       f"period={sp_['period']:.6g}{lam_s}")
         for pth in out["plots"]:
             print(f"  plot {pth}")
-    return 0
+    return 0 if rep.success else 1
 
 
 # ---- locus -----------------------------------------------------------------------------
@@ -346,29 +264,14 @@ def run_locus(args) -> int:
     for e in eps_list:
         _params(a_lo, tau_range[0], e, k)
     plots = _plots_dir(args.plots)
-    from swarmdelay.meanfield.locus import hopf_locus, torus_locus
+    from swarmdelay.meanfield.reports import locus_study
+    from swarmdelay.progress import CountProgress
     a_values = np.linspace(a_lo, a_hi, n_a)
-    start = time.perf_counter()
-    curves = []
-    for i, e in enumerate(eps_list):
-        base = _params(a_lo, tau_range[0], e, k)
-        label = f"locus [{i + 1}/{len(eps_list)}] eps={e:g}"
-        common.log(f"meanfield {label}: torus points ({time.perf_counter() - start:.0f}s)", args.quiet)
-        from swarmdelay.progress import CountProgress
-        prog = CountProgress(f"  torus eps={e:g}", "a value", enabled=not args.quiet)
-        for c in torus_locus(base, a_values, tau_range, progress=prog):
-            curves.append({"kind": "torus", "family": "circle", "eps": e, "k": k,
-                           "message": c.message, "points": [p.to_dict() for p in c.points]})
-        if k is not None:
-            prog = CountProgress(f"  hopf eps={e:g}", "a value", enabled=not args.quiet)
-            for c in hopf_locus(base, a_values, tau_range, progress=prog):
-                curves.append({"kind": "hopf", "family": "translating", "eps": e, "k": k,
-                               "points": [p.to_dict() for p in c]})
-    wall = time.perf_counter() - start
-    points = [{"kind": c["kind"], **p} for c in curves for p in c["points"]]
-    out = {"command": "meanfield locus", "k": k, "eps": eps_list, "a_values": a_values.tolist(),
-           "tau_range": list(tau_range), "curves": curves, "points": points,
-           "wall_time_s": wall, "plots": []}
+    rep = locus_study(eps_list, a_values, tau_range, k,
+                      progress=lambda name, unit: CountProgress(name, unit, enabled=not args.quiet),
+                      log=lambda m: common.log(m, args.quiet))
+    out = rep.to_dict()
+    curves, points, wall = out["curves"], out["points"], out["wall_time_s"]
     if plots:
         from swarmdelay.meanfield.plots import locus_figure
         out["plots"].append(str(locus_figure(curves, k, plots / f"locus_{'sharp' if k is None else 'k%g' % k}.png")))
@@ -385,95 +288,40 @@ def run_locus(args) -> int:
                   f"a={pts[0]['a']:.4g} tau={pts[0]['tau']:.6f} ... a={pts[-1]['a']:.4g} tau={pts[-1]['tau']:.6f}")
         for pth in out["plots"]:
             print(f"  plot {pth}")
-    return 0
+    return 0 if rep.success else 1
 
 
 # ---- equilibria ------------------------------------------------------------------------
 
 def run_equilibria(args) -> int:
     params = _params(_num("a", args.a), _num("tau", args.tau), _num("eps", args.eps), _k(args.k))
-    from swarmdelay.meanfield.equilibria import (rest_coupling, rest_exponents, rest_hopf_frequency,
-                                        rest_hopf_tau, translating_states)
-    h0 = rest_coupling(params)
-    rest = rest_exponents(params)
-    tr = translating_states(params)
-    cz = lambda z: [complex(z).real, complex(z).imag]  # noqa: E731
-    out = {"command": "meanfield equilibria", "params": params.to_dict(),
-           "rest": {"h0": h0, "exponents": [cz(m) for m in rest],
-                    "hopf_tau": rest_hopf_tau(params.a, h0), "hopf_omega": rest_hopf_frequency(params.a, h0),
-                    "a_h0_tau": params.a * h0 * params.tau},
-           "translating": [{"speed": s.speed, "h": s.h, "stable": s.stable,
-                            "exponents_along": [cz(m) for m in s.nontrivial()[0][:4]],
-                            "exponents_across": [cz(m) for m in s.nontrivial()[1][:4]]} for s in tr]}
+    from swarmdelay.meanfield.reports import equilibria_report
+    rep = equilibria_report(params)
+    out = rep.to_dict()
     if args.json:
         common.emit_json(out)
     else:
+        rest = rep.extra["rest"]
         print(f"meanfield equilibria {params.label()}")
-        print(f"  rest: h0={h0:.6g}, a h0 tau={out['rest']['a_h0_tau']:.6g}, Hopf tau_H={out['rest']['hopf_tau']:.8g}; "
+        print(f"  rest: h0={out['rest']['h0']:.6g}, a h0 tau={out['rest']['a_h0_tau']:.6g}, "
+              f"Hopf tau_H={out['rest']['hopf_tau']:.8g}; "
               f"rightmost exponents {', '.join(f'{m:.5g}' for m in rest[:4])}")
-        for s in tr:
+        for s in rep.extra["translating"]:
             print(f"  translating speed={s.speed:.8g} (H={s.h:.4g}) {'stable' if s.stable else 'unstable'}; "
                   f"along {s.nontrivial()[0][0]:.5g}, across {s.nontrivial()[1][0]:.5g}")
-    return 0
+    return 0 if rep.success else 1
 
 
 # ---- floquet ---------------------------------------------------------------------------
 
 def run_floquet(args) -> int:
-    import numpy as np
-    from swarmdelay.errors import ParameterError
     params = _params(_num("a", args.a), _num("tau", args.tau), _num("eps", args.eps), _k(args.k))
-    from swarmdelay.meanfield import CollocationSettings, Mesh, circular_orbits, floquet
+    from swarmdelay.meanfield import CollocationSettings
+    from swarmdelay.meanfield.reports import floquet_check
     coll = CollocationSettings(intervals=_int("intervals", args.intervals), degree=_int("degree", args.degree))
-    cz = lambda z: [complex(z).real, complex(z).imag]  # noqa: E731
-    out = {"command": "meanfield floquet", "params": params.to_dict(), "family": args.family}
-    if args.family == "circle":
-        circles = circular_orbits(params)
-        idx = _int("index", args.index)
-        if not 0 <= idx < len(circles):
-            raise ParameterError("index", idx, f"there are {len(circles)} circles at {params.label()}")
-        c = circles[idx]
-        exact = c.nontrivial_exponents()
-        exact_m = np.exp(exact * c.period)
-        exact_m = exact_m[np.argsort(-np.abs(exact_m), kind="stable")]
-        res = {}
-        for L in (coll.intervals // 2, coll.intervals):
-            fr = floquet(c, Mesh.uniform(L, coll.degree))
-            res[L] = fr
-        fine = res[coll.intervals].nontrivial[:6]
-        err = [float(np.min(np.abs(exact_m - m))) for m in fine]
-        digits = -math.log10(max(max(err) / max(abs(fine[0]), 1e-300), 1e-17))
-        out.update({"omega": c.omega, "rho": c.rho, "period": c.period,
-                    "exact_multipliers": [cz(m) for m in exact_m[:6]],
-                    "collocation_multipliers": {str(L): [cz(m) for m in fr.nontrivial[:6]] for L, fr in res.items()},
-                    "trivial_multipliers": [cz(m) for m in res[coll.intervals].trivial],
-                    "max_abs_difference": max(err), "agreeing_digits": digits})
-        if args.simulate:
-            from swarmdelay.meanfield.validation import simulated_exponent
-            mu_sim, fit = simulated_exponent(c)
-            out["simulated_exponent"] = cz(mu_sim)
-            out["exact_dominant_exponent"] = cz(exact[0])
-            out["simulation_fit"] = fit
-    else:
-        from swarmdelay.meanfield.families import seed_orbit
-        from swarmdelay.meanfield.orbits import solve_orbit
-        if params.k is None:
-            raise ParameterError("k", "sharp", "line orbits by collocation need a smooth H (a number)")
-        orb = seed_orbit(params, coll)
-        if orb is None:
-            raise ParameterError("tau", params.tau, "the simulation ended on an equilibrium: no line orbit to seed")
-        fine = solve_orbit(orb, coll.replace(intervals=2 * coll.intervals))
-        blocks = {}
-        for name, o in (("L", orb), ("2L", fine)):
-            blocks[name] = {b: floquet(o, block=b) for b in ("parallel", "transverse")}
-        out.update({"kind": orb.kind, "period": fine.period, "drift": fine.drift.tolist(),
-                    "amplitude": fine.amplitude,
-                    "multipliers": {name: {b: [cz(m) for m in fr.nontrivial[:4]] for b, fr in bl.items()}
-                                    for name, bl in blocks.items()},
-                    "trivial_multipliers": {b: [cz(m) for m in fr.trivial] for b, fr in blocks["2L"].items()}})
-        diffs = [abs(blocks["L"][b].nontrivial[0] - blocks["2L"][b].nontrivial[0]) for b in ("parallel", "transverse")]
-        out["max_abs_difference"] = float(max(diffs))
-        out["agreeing_digits"] = -math.log10(max(max(diffs), 1e-17))
+    index = _int("index", args.index) if args.family == "circle" else 0
+    rep = floquet_check(params, args.family, index, coll, args.simulate)
+    out = rep.to_dict()
     if args.json:
         common.emit_json(out)
     else:
@@ -489,4 +337,4 @@ def run_floquet(args) -> int:
             for b in ("parallel", "transverse"):
                 print(f"  {b:<10s} L: {out['multipliers']['L'][b][0]}  2L: {out['multipliers']['2L'][b][0]}")
         print(f"  agreement: {out['agreeing_digits']:.1f} digits (max |difference| {out['max_abs_difference']:.2e})")
-    return 0
+    return 0 if rep.success else 1

@@ -138,6 +138,15 @@ class Mesh:
         wq = (self.widths[:, None] * w[None, :]).ravel()
         return s, idx, wq
 
+    def collocation_basis(self):
+        """Collocation points s, quadrature weights wq, first representation index of
+        each point's interval g0, and the interpolation rows P (values) and Pd (d/ds)
+        there: the pieces both the orbit equations and the monodromy are built from."""
+        s, _, wq = self.colloc_points()
+        _, g0, P = self.basis(s)
+        _, _, Pd = self.basis(s, derivative=True)
+        return s, wq, g0, P, Pd
+
     def locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For points s (any real), the period shift n = floor(s), the interval index
         of s - n and the local coordinate in [0, 1]."""
@@ -223,3 +232,20 @@ def evaluate(mesh: Mesh, values: np.ndarray, s: np.ndarray, drift: np.ndarray | 
     if drift is not None and not derivative:
         out = out + n[:, None] * np.asarray(drift)[None, :]
     return out
+
+
+def linear_blocks(P: np.ndarray, Pd: np.ndarray, Q: np.ndarray, A: np.ndarray, B: np.ndarray,
+                  period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Blocks of the linear(ised) collocation equations ``y'(s) - T (A y(s) + B y_q(s - tau/T))``
+    at the collocation points, in terms of the representation values.
+
+    P, Pd : (n_c, m + 1) interpolation rows (values, d/ds) at the collocation points;
+    Q : (n_c, m + 1) rows at the delayed points; A : (n_c, n, n), B : (n_c, n, q).
+    Returns the local blocks (n_c, m + 1, n, n), ``Pd_j I - T P_j A``, and the delayed
+    blocks (n_c, m + 1, n, q), ``-T Q_j B`` (used by the Newton Jacobian of
+    :class:`~.orbits.OrbitSystem` and by :func:`~.floquet.monodromy_matrix`).
+    """
+    n = A.shape[1]
+    local = Pd[:, :, None, None] * np.eye(n) - period * P[:, :, None, None] * A[:, None, :, :]
+    delayed = -period * Q[:, :, None, None] * B[:, None, :, :]
+    return local, delayed

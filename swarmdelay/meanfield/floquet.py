@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ParameterError
-from .collocation import Mesh
+from .collocation import Mesh, linear_blocks
 from .model import coupling_jacobian, heaviside, heaviside_prime, propulsion_jacobian
 
 BLOCKS = ("full", "parallel", "transverse")
@@ -142,9 +142,7 @@ def monodromy_matrix(mesh: Mesh, period: float, tau: float, A: np.ndarray,
     n_c, n, _ = A.shape
     q = B.shape[2]
     Lm = L * m
-    s, _, _ = mesh.colloc_points()
-    _, g0, P = mesh.basis(s)
-    _, _, Pd = mesh.basis(s, derivative=True)
+    s, _, g0, P, Pd = mesh.collocation_basis()
     nsh, g0d, Q = mesh.basis(s - tau / period)
     Gloc = g0[:, None] + np.arange(m + 1)[None, :]                # absolute rep index, >= 0
     Gdel = g0d[:, None] + np.arange(m + 1)[None, :] + (nsh * Lm)[:, None]
@@ -161,8 +159,7 @@ def monodromy_matrix(mesh: Mesh, period: float, tau: float, A: np.ndarray,
         r_, c_, v_ = target
         r_.append(rows_.ravel()); c_.append(cols_.ravel()); v_.append(vals_.ravel())
 
-    eye = np.eye(n)
-    loc_blocks = Pd[:, :, None, None] * eye - period * P[:, :, None, None] * A[:, None, :, :]
+    loc_blocks, del_blocks = linear_blocks(P, Pd, Q, A, B, period)
     # local terms
     for j in range(m + 1):
         G = Gloc[:, j]
@@ -185,7 +182,7 @@ def monodromy_matrix(mesh: Mesh, period: float, tau: float, A: np.ndarray,
     # delayed terms
     for j in range(m + 1):
         G = Gdel[:, j]
-        blk = -period * Q[:, j, None, None] * B                    # (n_c, n, q)
+        blk = del_blocks[:, j]                                     # (n_c, n, q)
         cur = G >= 1
         if np.any(cur):
             rr = np.broadcast_to(rp[cur][:, :, None], (cur.sum(), n, q))

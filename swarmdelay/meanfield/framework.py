@@ -111,7 +111,8 @@ def illinois(g: Callable[[float], tuple[float, Any]], f0: float, f1: float, *, t
     regula falsi) method.
 
     ``g(s)`` returns ``(value, payload)``; ``f0``, ``f1`` are the values at s = 0 and
-    s = 1, of opposite signs. The search stops with success when ``|value| < ftol`` or
+    s = 1, of opposite signs. The search stops with success when the value is 0 or
+    ``|value| < ftol`` or
     the bracket, times ``scale`` (to express it in parameter units), is below ``tol``;
     without success when ``g`` gives a non-finite value (the payload is then that of the
     last finite point) or after ``max_iter`` evaluations.
@@ -137,7 +138,7 @@ def illinois(g: Callable[[float], tuple[float, Any]], f0: float, f1: float, *, t
                 f0 *= 0.5
             side = -1
         s1, f1 = s, fs
-        if abs(fs) < ftol or abs(s1 - s0) * scale < tol:
+        if fs == 0.0 or abs(fs) < ftol or abs(s1 - s0) * scale < tol:
             out.success, out.message = True, ""
             return out
     return out
@@ -285,7 +286,10 @@ class Branch:
 
     def joined(self, other: "Branch") -> "Branch":
         """This branch reversed, then ``other`` (two continuations both ways from one
-        start point); special points sorted by the free parameter."""
+        start point); special points sorted by the free parameter, the unstable counts
+        of this branch's special points swapped to the joined order."""
+        for sp_ in self.special:
+            sp_.n_unstable_before, sp_.n_unstable_after = sp_.n_unstable_after, sp_.n_unstable_before
         br = Branch(self.free, self.points[::-1] + other.points[1:], self.special + other.special,
                     f"down: {self.message}; up: {other.message}", self.success and other.success)
         br.special.sort(key=lambda s: s.p)

@@ -35,7 +35,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError, SwarmError
-from .collocation import Mesh, evaluate
+from .collocation import Mesh, evaluate, linear_blocks
 from .framework import newton as _newton
 from .model import coupling, coupling_jacobian, heaviside_prime, propulsion_jacobian
 from .params import CollocationSettings, MeanFieldParams
@@ -182,12 +182,7 @@ class OrbitSystem:
                                  "(a finite k > 0); the sharp step has no derivative")
         if self.free is not None and self.free not in FREE_PARAMETERS:
             raise ParameterError("free", self.free, "must be one of " + ", ".join(FREE_PARAMETERS))
-        s, idx, wq = self.mesh.colloc_points()
-        self._s, self._wq = s, wq
-        n, g0, P = self.mesh.basis(s)
-        _, _, Pd = self.mesh.basis(s, derivative=True)
-        assert np.all(n == 0)
-        self._g0, self._P, self._Pd = g0, P, Pd
+        self._s, self._wq, self._g0, self._P, self._Pd = self.mesh.collocation_basis()
 
     # sizes --------------------------------------------------------------------------
     @property
@@ -296,14 +291,12 @@ class OrbitSystem:
         A[:, d:, d:] = Pj
         B = np.zeros((n_c, n_y, d))
         B[:, d:, :] = aG
-        eye = np.eye(n_y)
         rows_pt = (np.arange(n_c) * n_y)[:, None] + np.arange(n_y)[None, :]   # (n_c, n_y)
-        blocks = Pd[:, :, None, None] * eye - T * P[:, :, None, None] * A[:, None, :, :]
+        blocks, dblocks = linear_blocks(P, Pd, Q, A, B, T)
         cols = (loc * n_y)[:, :, None] + np.arange(n_y)[None, None, :]         # (n_c, m+1, n_y)
         r_idx = np.broadcast_to(rows_pt[:, None, :, None], blocks.shape)
         c_idx = np.broadcast_to(cols[:, :, None, :], blocks.shape)
         I_list, J_list, V_list = [r_idx.ravel()], [c_idx.ravel()], [blocks.ravel()]
-        dblocks = -T * Q[:, :, None, None] * B[:, None, :, :]                 # (n_c, m+1, n_y, d)
         dcols = (dloc * n_y)[:, :, None] + np.arange(d)[None, None, :]
         I_list.append(np.broadcast_to(rows_pt[:, None, :, None], dblocks.shape).ravel())
         J_list.append(np.broadcast_to(dcols[:, :, None, :], dblocks.shape).ravel())
