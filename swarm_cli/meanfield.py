@@ -88,6 +88,17 @@ def _tag(p) -> str:
     return f"a{p.a:g}_tau{p.tau:g}_eps{p.eps:g}_{k}"
 
 
+def _emit(rep, args, text) -> int:
+    """Print the report: its summary as JSON, or ``text()`` and the plots written."""
+    out = rep.to_dict()
+
+    def text():
+        text()
+        for pth in out.get("plots", ()):
+            print(f"  plot {pth}")
+    return _emit(rep, args, text)
+
+
 def _add_common(p: argparse.ArgumentParser, k_default: str) -> None:
     p.add_argument("--k", default=None, metavar="K|sharp",
                    help=f"steepness of H = arctan(k x)/pi + 1/2, or 'sharp' (default {k_default})")
@@ -192,17 +203,14 @@ def run_simulate(args) -> int:
     if plots:
         from swarmdelay.meanfield.plots import simulation_figure
         out["plots"].append(str(simulation_figure(run, summary, plots / f"simulate_{_tag(params)}.png")))
-    if args.json:
-        common.emit_json(out)
-    else:
+
+    def text():
         f1 = "-" if summary.f1 is None else f"{summary.f1:.6g}"
         f2 = "none" if summary.f2 is None else f"{summary.f2:.6g}"
         print(f"meanfield {params.label()}: {summary.state}, speed in [{summary.speed_range[0]:.4g}, "
               f"{summary.speed_range[1]:.4g}], drift {summary.drift_speed:.4g}; f1={f1}, second "
               f"frequency {f2}  ({run.wall_time:.2f} s)")
-        for pth in out["plots"]:
-            print(f"  plot {pth}")
-    return 0 if rep.success else 1
+    return _emit(rep, args, text)
 
 
 # ---- branch ----------------------------------------------------------------------------
@@ -230,9 +238,8 @@ def run_branch(args) -> int:
             zoom = (tau_range[0], tau_range[0] + 1.2)
             out["plots"].append(str(branch_figure(results, a, k, plots / f"branch_{tag}_zoom.png",
                                                   tau_window=zoom)))
-    if args.json:
-        common.emit_json(out)
-    else:
+
+    def text():
         print(f"meanfield branch a={a:g} {'sharp H' if k is None else 'k=%g' % k}, tau in "
               f"[{tau_range[0]:g}, {tau_range[1]:g}]  ({wall:.1f} s)")
         for n in notes:
@@ -244,9 +251,7 @@ def run_branch(args) -> int:
                 lam_s = "" if not lam else f"  multiplier {lam[0]:+.6f}{lam[1]:+.6f}i |.|={math.hypot(*lam):.9f}"
                 print(f"    {sp_['kind']:<15s} {sp_.get('family', ''):<11.11s} tau={sp_['tau']:.9f} "
                       f"period={sp_['period']:.6g}{lam_s}")
-        for pth in out["plots"]:
-            print(f"  plot {pth}")
-    return 0 if rep.success else 1
+    return _emit(rep, args, text)
 
 
 # ---- locus -----------------------------------------------------------------------------
@@ -275,9 +280,8 @@ def run_locus(args) -> int:
     if plots:
         from swarmdelay.meanfield.plots import locus_figure
         out["plots"].append(str(locus_figure(curves, k, plots / f"locus_{'sharp' if k is None else 'k%g' % k}.png")))
-    if args.json:
-        common.emit_json(out)
-    else:
+
+    def text():
         print(f"meanfield locus {'sharp H' if k is None else 'k=%g' % k}: {len(a_values)} values of a in "
               f"[{a_lo:g}, {a_hi:g}], {len(points)} points  ({wall:.1f} s)")
         for c in curves:
@@ -286,9 +290,7 @@ def run_locus(args) -> int:
                 continue
             print(f"  eps={c['eps']:g} {c['kind']:<5s} ({c['family']}): {len(pts)} points, "
                   f"a={pts[0]['a']:.4g} tau={pts[0]['tau']:.6f} ... a={pts[-1]['a']:.4g} tau={pts[-1]['tau']:.6f}")
-        for pth in out["plots"]:
-            print(f"  plot {pth}")
-    return 0 if rep.success else 1
+    return _emit(rep, args, text)
 
 
 # ---- equilibria ------------------------------------------------------------------------
@@ -298,9 +300,8 @@ def run_equilibria(args) -> int:
     from swarmdelay.meanfield.reports import equilibria_report
     rep = equilibria_report(params)
     out = rep.to_dict()
-    if args.json:
-        common.emit_json(out)
-    else:
+
+    def text():
         rest = rep.extra["rest"]
         print(f"meanfield equilibria {params.label()}")
         print(f"  rest: h0={out['rest']['h0']:.6g}, a h0 tau={out['rest']['a_h0_tau']:.6g}, "
@@ -309,7 +310,7 @@ def run_equilibria(args) -> int:
         for s in rep.extra["translating"]:
             print(f"  translating speed={s.speed:.8g} (H={s.h:.4g}) {'stable' if s.stable else 'unstable'}; "
                   f"along {s.nontrivial()[0][0]:.5g}, across {s.nontrivial()[1][0]:.5g}")
-    return 0 if rep.success else 1
+    return _emit(rep, args, text)
 
 
 # ---- floquet ---------------------------------------------------------------------------
@@ -322,9 +323,8 @@ def run_floquet(args) -> int:
     index = _int("index", args.index) if args.family == "circle" else 0
     rep = floquet_check(params, args.family, index, coll, args.simulate)
     out = rep.to_dict()
-    if args.json:
-        common.emit_json(out)
-    else:
+
+    def text():
         print(f"meanfield floquet {args.family} {params.label()}: period {out['period']:.12g}")
         if args.family == "circle":
             for i, (e, m) in enumerate(zip(out["exact_multipliers"], out["collocation_multipliers"][str(coll.intervals)])):
@@ -337,4 +337,4 @@ def run_floquet(args) -> int:
             for b in ("parallel", "transverse"):
                 print(f"  {b:<10s} L: {out['multipliers']['L'][b][0]}  2L: {out['multipliers']['2L'][b][0]}")
         print(f"  agreement: {out['agreeing_digits']:.1f} digits (max |difference| {out['max_abs_difference']:.2e})")
-    return 0 if rep.success else 1
+    return _emit(rep, args, text)

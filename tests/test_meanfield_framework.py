@@ -9,7 +9,7 @@ import pytest
 
 from swarmdelay.meanfield import MeanFieldParams
 from swarmdelay.meanfield.circle_families import circle_families
-from swarmdelay.meanfield.framework import illinois, newton
+from swarmdelay.meanfield.framework import illinois, newton, secant
 
 
 def test_illinois_finds_a_known_root_and_keeps_the_payload():
@@ -34,6 +34,16 @@ def test_illinois_in_parameter_units_and_failures():
     assert not illinois(lambda s: (1.0, None), 1.0, 2.0, tol=1e-12).success      # not bracketed
     res = illinois(lambda s: (float("nan") if s > 0.3 else s - 0.5, s), -0.5, 0.5, tol=1e-14)
     assert not res.success and "non-finite" in res.message
+
+
+def test_secant_corrector_on_a_known_root():
+    res = secant(lambda x: (x * x - 2.0, "p"), 1.0, 1.1, tol=1e-15, accept=1e-14)
+    assert res.success and abs(res.s - math.sqrt(2.0)) < 1e-15 and res.payload == "p"
+    # a point where g cannot be evaluated, or outside the domain, ends it without success
+    assert not secant(lambda x: None if x > 1.2 else (x * x - 2.0, None), 1.0, 1.1,
+                      tol=1e-15, accept=1e-14).success
+    assert not secant(lambda x: (x * x - 2.0, None), 1.0, 1.1, tol=1e-15, accept=1e-14,
+                      domain=lambda x: x < 1.3).success
 
 
 def test_newton_on_a_known_system():

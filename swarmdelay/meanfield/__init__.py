@@ -8,8 +8,10 @@ Modules: :mod:`.params` (validated parameters and discretisation settings),
 :mod:`.model` (vector field and derivatives), :mod:`.integrate` (RK4 with Hermite
 history), :mod:`.collocation` and :mod:`.orbits` (periodic orbits by collocation),
 :mod:`.floquet` (monodromy and multipliers), :mod:`.circles` and :mod:`.equilibria`
-(closed forms and their exact stability), :mod:`.continuation` (branches, special
-points, the torus locus).
+(closed forms and their exact stability), :mod:`.framework` (the point, special-point
+and branch types, Newton's method and the root locators every continuation uses),
+:mod:`.continuation`, :mod:`.circle_families`, :mod:`.families` and :mod:`.locus`
+(branches, special points, loci), :mod:`.reports` (the studies of ``swarm meanfield``).
 """
 from .params import CollocationSettings, ContinuationSettings, MeanFieldParams, SimulationSettings
 from .model import heaviside

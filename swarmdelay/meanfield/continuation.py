@@ -13,7 +13,7 @@ few steps the mesh is re-adapted to the current orbit.
 At every point the Floquet multipliers are computed (:mod:`.floquet`; line orbits by
 their two blocks, along and across the line). Between consecutive points:
 
-* ``fold``: the p-component of the tangent changes sign; located by the secant method
+* ``fold``: the p-component of the tangent changes sign; located by the Illinois secant
   on that component;
 * ``torus`` (Neimark-Sacker): a complex pair of nontrivial multipliers crosses the unit
   circle; ``period_doubling``: a real negative one does; ``branch_point``: a real
@@ -22,7 +22,7 @@ their two blocks, along and across the line). Between consecutive points:
 
 each located by the secant (Illinois) method on ``|lambda| - 1`` of the crossing
 multiplier, on points corrected perpendicular to the chord between the two branch
-points.
+points (:func:`~.framework.illinois`, the locator every continuation here uses).
 """
 from __future__ import annotations
 

@@ -40,6 +40,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .characteristic import rightmost_roots
+from .framework import illinois
 from .model import heaviside, heaviside_prime
 from .params import MeanFieldParams
 
@@ -191,8 +192,8 @@ def translating_hopf_points(base: MeanFieldParams, tau_range: tuple[float, float
                             n: int = 120, tol: float = 1e-11) -> list[EquilibriumHopf]:
     """Hopf points (complex pair along the motion crossing Re lambda = 0) of translating
     states over tau in range: translating states on a grid, joined by nearest speed, the
-    crossing located by the secant method on Re lambda (states re-solved near the
-    interpolated speed). These are where galloping orbits are born."""
+    crossing located by the Illinois secant (:func:`~.framework.illinois`) on Re lambda
+    (states re-solved near the interpolated speed). These are where galloping orbits are born."""
     taus = np.linspace(tau_range[0], tau_range[1], n)
     per = [translating_states(base.replace(tau=t), count=8, n_grid=4000) for t in taus]
     out = []
@@ -207,29 +208,17 @@ def translating_hopf_points(base: MeanFieldParams, tau_range: tuple[float, float
             if m0 is None or m1 is None or m0.real * m1.real > 0:
                 continue
 
-            def g(tau, guess):
-                states = translating_states(base.replace(tau=tau), count=8, n_grid=4000)
+            dtau = taus[j + 1] - taus[j]
+
+            def g(x):  # x in (0, 1) along [taus[j], taus[j + 1]]; speed interpolated
+                states = translating_states(base.replace(tau=taus[j] + x * dtau), count=8, n_grid=4000)
                 if not states:
-                    return None
+                    return math.nan, None
+                guess = s0.speed + (s1.speed - s0.speed) * x
                 st = min(states, key=lambda s: abs(s.speed - guess))
                 m = _critical_pair(st)
-                return None if m is None else (m.real, st, m)
-            a_, b_ = taus[j], taus[j + 1]
-            fa, fb = m0.real, m1.real
-            best = None
-            for _ in range(50):
-                c = b_ - fb * (b_ - a_) / (fb - fa)
-                guess = s0.speed + (s1.speed - s0.speed) * (c - taus[j]) / (taus[j + 1] - taus[j])
-                r = g(c, guess)
-                if r is None:
-                    break
-                fc, st, m = r
-                best = (st, m)
-                if fc * fb < 0:
-                    a_, fa = b_, fb
-                b_, fb = c, fc
-                if abs(fc) < 1e-13 or abs(b_ - a_) < tol:
-                    break
+                return (math.nan, None) if m is None else (m.real, (st, m))
+            best = illinois(g, m0.real, m1.real, tol=tol, scale=dtau, ftol=1e-13, max_iter=50).payload
             if best is not None and abs(best[1].real) < 1e-8:
                 st, m = best
                 out.append(EquilibriumHopf("translating", st.params, float(m.imag), st.speed,

@@ -144,6 +144,40 @@ def illinois(g: Callable[[float], tuple[float, Any]], f0: float, f1: float, *, t
     return out
 
 
+def secant(g: Callable[[float], tuple[float, Any] | None], x0: float, x1: float, *, tol: float,
+           accept: float, max_iter: int = 30,
+           domain: Callable[[float], bool] | None = None) -> Located:
+    """Root of ``g`` by the (unbracketed) secant method from x0, x1: the corrector of a
+    two-parameter continuation, where a predictor gives a close start but no bracket.
+
+    ``g(x)`` returns ``(value, payload)`` or None where it cannot be evaluated (which
+    ends the search without success, as does an iterate outside ``domain``). Stops when
+    two iterates agree to ``tol * max(1, |x|)``; succeeds when then ``|value| <= accept``.
+    ``Located.s`` is the last iterate x.
+    """
+    r0, r1 = g(x0), None
+    if r0 is not None:
+        r1 = g(x1)
+    if r0 is None or r1 is None:
+        return Located(x0, math.nan, None, 1, False, "not evaluable at the start")
+    it = 0
+    for it in range(1, max_iter + 1):
+        f0, f1 = r0[0], r1[0]
+        if f1 == f0:
+            break
+        x2 = x1 - f1 * (x1 - x0) / (f1 - f0)
+        if domain is not None and not domain(x2):
+            return Located(x2, math.nan, None, it, False, f"left the domain at {x2:.6g}")
+        r2 = g(x2)
+        if r2 is None:
+            return Located(x2, math.nan, None, it, False, f"not evaluable at {x2:.6g}")
+        x0, r0, x1, r1 = x1, r1, x2, r2
+        if abs(x1 - x0) < tol * max(1.0, abs(x1)):
+            break
+    ok = abs(r1[0]) <= accept
+    return Located(x1, r1[0], r1[1], it, ok, "" if ok else f"residual {r1[0]:.3g} > {accept:g}")
+
+
 # ---------------------------------------------------------------------------------------
 # points, special points, branches
 # ---------------------------------------------------------------------------------------

@@ -5,8 +5,9 @@ The torus points the mean field has in the ranges studied are those of circles
 the imaginary axis, ``Re mu = 0``, so the circle's multipliers ``exp(mu T)`` cross the
 unit circle at a non-real value. A torus point is continued in a by a predictor (linear
 extrapolation of tau and w from the last two points) and a corrector: at fixed a the
-secant method on ``tau -> Re mu(tau)``, where at each tau the circle is re-solved near
-the predicted w and the critical exponent mu is followed by Newton's method on
+secant method (:func:`~.framework.secant`) on ``tau -> Re mu(tau)``, where at each tau
+the circle is re-solved near the predicted w and the critical exponent mu is followed
+by Newton's method on
 ``det Delta(mu) = 0`` from its previous value. The first a value is scanned in full
 (:func:`~.circle_families.circle_families`) to find every torus point in the tau range.
 """
@@ -22,7 +23,7 @@ from .characteristic import newton_root
 from .circle_families import circle_families
 from .circles import CircularOrbit, circle_equation, _rho_of
 from .equilibria import _critical_pair, translating_hopf_points, translating_states
-from .framework import Branch, SpecialPoint
+from .framework import Branch, SpecialPoint, secant
 from .params import MeanFieldParams
 
 from scipy.optimize import brentq
@@ -76,30 +77,12 @@ def _correct(params: MeanFieldParams, tau0: float, w0: float, mu0: complex,
         if not ok or abs(mu - state["mu"]) > 0.2 * max(1.0, abs(state["mu"])):
             return None
         state["w"], state["mu"] = orb.omega, mu
-        return mu.real, orb, mu
-    t0 = tau0
-    r0 = g(t0)
-    if r0 is None:
+        return mu.real, (orb, mu)
+    res = secant(g, tau0, tau0 * (1.0 + 1e-4), tol=tol, accept=1e-9, max_iter=max_iter)
+    if not res.success:
         return None
-    t1 = t0 * (1.0 + 1e-4)
-    r1 = g(t1)
-    if r1 is None:
-        return None
-    for _ in range(max_iter):
-        f0, f1 = r0[0], r1[0]
-        if f1 == f0:
-            break
-        t2 = t1 - f1 * (t1 - t0) / (f1 - f0)
-        r2 = g(t2)
-        if r2 is None:
-            return None
-        t0, r0, t1, r1 = t1, r1, t2, r2
-        if abs(t1 - t0) < tol * max(1.0, abs(t1)):
-            break
-    f, orb, mu = r1
-    if abs(f) > 1e-9:
-        return None
-    return t1, orb, mu
+    orb, mu = res.payload
+    return res.s, orb, mu
 
 
 def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
@@ -137,7 +120,7 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     for j, a in enumerate(a_values[1:], start=1):
         for c in curves:
             if not c.message:
-                _advance(c, base, a, tau_range)
+                _advance(c, a, _torus_step(base), tau_range)
         if progress:
             progress(j + 1, total)
     return curves
@@ -154,18 +137,17 @@ def _predict(hist: list[SpecialPoint], a: float):
             last.exponent + s * (last.exponent - prev.exponent))
 
 
-def _advance(curve: Branch, base: MeanFieldParams, a_target: float,
-             tau_range, max_halvings: int = 8) -> None:
-    """Move the curve to a = a_target, halving the step in a when the corrector fails
-    (the intermediate points serve as predictors only)."""
+def _advance(curve: Branch, a_target: float, solve, tau_range, max_halvings: int = 8) -> None:
+    """Move the curve to a = a_target, halving the step in a when the corrector
+    ``solve(last_points, a) -> (point, tau) | None`` fails (the intermediate points serve
+    as predictors only); a curve that is lost or leaves the tau range gets its message."""
     hist = list(curve.points[-2:])
     a_now = hist[-1].p
     step = a_target - a_now
     halvings = 0
     while abs(a_target - a_now) > 1e-14:
         a = a_now + step if abs(step) < abs(a_target - a_now) else a_target
-        tau_p, w_p, mu_p = _predict(hist, a)
-        res = _correct(base.replace(a=a), tau_p, w_p, mu_p)
+        res = solve(hist, a)
         if res is None:
             halvings += 1
             if halvings > max_halvings:
@@ -174,14 +156,24 @@ def _advance(curve: Branch, base: MeanFieldParams, a_target: float,
                 return
             step *= 0.5
             continue
-        tau, orb, mu = res
+        pt, tau = res
         if not tau_range[0] <= tau <= tau_range[1]:
             curve.message = f"left the tau range at a={a:g}"
             return
-        pt = torus_point(orb, mu)
         hist = (hist + [pt])[-2:]
         a_now = a
     curve.points.append(hist[-1])
+
+
+def _torus_step(base: MeanFieldParams):
+    def solve(hist, a):
+        tau_p, w_p, mu_p = _predict(hist, a)
+        res = _correct(base.replace(a=a), tau_p, w_p, mu_p)
+        if res is None:
+            return None
+        tau, orb, mu = res
+        return torus_point(orb, mu), tau
+    return solve
 
 
 @dataclass
@@ -218,27 +210,13 @@ def _hopf_at(base: MeanFieldParams, a: float, tau0: float, speed0: float, tol: f
         if abs(st.speed - speed0) > 0.5 * max(speed0, 0.02):
             return None
         m = _critical_pair(st)
-        return None if m is None else (m.real, st, m)
-    t0, t1 = tau0, tau0 * (1.0 + 1e-3)
-    r0, r1 = g(t0), g(t1)
-    if r0 is None or r1 is None:
+        return None if m is None else (m.real, (st, m))
+    res = secant(g, tau0, tau0 * (1.0 + 1e-3), tol=tol, accept=1e-8, max_iter=40,
+                 domain=lambda t: t > 0)
+    if not res.success:
         return None
-    for _ in range(40):
-        if r1[0] == r0[0]:
-            break
-        t2 = t1 - r1[0] * (t1 - t0) / (r1[0] - r0[0])
-        if not t2 > 0:
-            return None
-        r2 = g(t2)
-        if r2 is None:
-            return None
-        t0, r0, t1, r1 = t1, r1, t2, r2
-        if abs(t1 - t0) < tol * max(1.0, t1):
-            break
-    if abs(r1[0]) > 1e-8:
-        return None
-    st, m = r1[1], r1[2]
-    return HopfLocusPoint(a, t1, base.eps, base.k, st.speed, float(m.imag))
+    st, m = res.payload
+    return HopfLocusPoint(a, res.s, base.eps, base.k, st.speed, float(m.imag))
 
 
 def hopf_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
@@ -257,20 +235,14 @@ def hopf_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     for j, a in enumerate(a_values[1:], start=1):
         for curve in curves:
             if not curve.message:
-                _advance_hopf(curve, base, a, tau_range)
+                _advance(curve, a, _hopf_step(base), tau_range)
         if progress:
             progress(j + 1, len(a_values))
     return curves
 
 
-def _advance_hopf(curve: Branch, base: MeanFieldParams, a_target: float, tau_range,
-                  max_halvings: int = 8) -> None:
-    hist = curve.points[-2:]
-    a_now = hist[-1].a
-    step = a_target - a_now
-    halvings = 0
-    while abs(a_target - a_now) > 1e-14:
-        a = a_now + step if abs(step) < abs(a_target - a_now) else a_target
+def _hopf_step(base: MeanFieldParams):
+    def solve(hist, a):
         last = hist[-1]
         if len(hist) >= 2:
             prev = hist[-2]
@@ -280,17 +252,5 @@ def _advance_hopf(curve: Branch, base: MeanFieldParams, a_target: float, tau_ran
         else:
             tau_p, sp_p = last.tau, last.speed
         pt = _hopf_at(base, a, tau_p, sp_p)
-        if pt is None:
-            halvings += 1
-            if halvings > max_halvings:
-                curve.message = f"lost at a={a:g}"
-                curve.success = False
-                return
-            step *= 0.5
-            continue
-        if not tau_range[0] <= pt.tau <= tau_range[1]:
-            curve.message = f"left the tau range at a={a:g}"
-            return
-        hist = (hist + [pt])[-2:]
-        a_now = a
-    curve.points.append(hist[-1])
+        return None if pt is None else (pt, pt.tau)
+    return solve
