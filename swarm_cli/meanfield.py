@@ -91,12 +91,13 @@ def _tag(p) -> str:
 def _emit(rep, args, text) -> int:
     """Print the report: its summary as JSON, or ``text()`` and the plots written."""
     out = rep.to_dict()
-
-    def text():
+    if args.json:
+        common.emit_json(out)
+    else:
         text()
         for pth in out.get("plots", ()):
             print(f"  plot {pth}")
-    return _emit(rep, args, text)
+    return 0 if rep.success else 1
 
 
 def _add_common(p: argparse.ArgumentParser, k_default: str) -> None:
