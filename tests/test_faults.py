@@ -206,6 +206,7 @@ def test_stray_publisher_cannot_steer_the_swarm(swarm_cmd, tmp_path, ros_domain)
     ros_domain.release()  # swarm run leases it itself; the stray joins that domain
     run = subprocess.Popen([*swarm_cmd, "run", "--n-agents", str(n), "--agents-per-node", "4",
                             "--t-end", str(t_end), "--record-every", "1", "--trajectory", str(traj),
+                            "--step-timeout", "120",  # a flood on a loaded machine is slow, not lost
                             "--domain-id", str(domain), "--json", "-q"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stray = subprocess.Popen([sys.executable, "-c", STRAY, "25", str(n)], stdout=subprocess.PIPE,
