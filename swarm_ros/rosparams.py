@@ -13,7 +13,7 @@ from typing import Any
 
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
-from swarmdelay.params import SwarmParams, from_ros_values, ros_value, to_ros_values
+from swarmdelay.params import SwarmParams, from_ros_values, to_ros_values
 
 from .settings import RunSettings
 
@@ -49,10 +49,9 @@ def _coerce(default: Any, value: Any) -> Any:
 def declare_swarm_params(node) -> SwarmParams:
     """Declare the model's parameters on ``node`` and build the validated object."""
     values = {}
-    for f in fields(SwarmParams):
-        default = ros_value(f.name, f.default)
-        values[f.name] = _coerce(default, node.declare_parameter(
-            f.name, default, _descriptor(f.name, default)).value)
+    for name, default in to_ros_values(SwarmParams()).items():  # the network group flattened
+        values[name] = _coerce(default, node.declare_parameter(
+            name, default, _descriptor(name, default)).value)
     return SwarmParams.from_mapping(from_ros_values(values), source=f"ROS parameters of {node.get_name()}")
 
 

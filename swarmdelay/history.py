@@ -31,27 +31,32 @@ class DelayBuffer:
     past_positions, past_velocities : (m + 1, N, 2) array, optional
         States at grid indices ``-m ... 0``; the last entry must be the state at t = 0.
         Default: constant history.
+    depth : int, optional
+        Grid steps kept (default m): a network model with longer delays (multi-hop,
+        jitter) needs more. A given past older than ``-m`` is extended by its first state.
     """
 
     def __init__(self, delay_steps: int, positions: np.ndarray, velocities: np.ndarray,
                  dt: float, past_positions: np.ndarray | None = None,
-                 past_velocities: np.ndarray | None = None):
+                 past_velocities: np.ndarray | None = None, depth: int | None = None):
         self.m = int(delay_steps)
+        self.depth = self.m if depth is None else max(int(depth), self.m)
         self.dt = float(dt)
-        self._len = self.m + 1
+        self._len = self.depth + 1
         n = positions.shape[0]
         self._pos = np.empty((self._len, n, 2))
         self._vel = np.empty((self._len, n, 2))
         self.newest = 0
         if past_positions is None:
-            past_positions = np.broadcast_to(positions, (self._len, n, 2))
-            past_velocities = np.zeros((self._len, n, 2))
-        if past_positions.shape != (self._len, n, 2) or past_velocities.shape != (self._len, n, 2):
-            raise ValueError(f"history must have shape {(self._len, n, 2)}, got "
+            past_positions = np.broadcast_to(positions, (self.m + 1, n, 2))
+            past_velocities = np.zeros((self.m + 1, n, 2))
+        if past_positions.shape != (self.m + 1, n, 2) or past_velocities.shape != (self.m + 1, n, 2):
+            raise ValueError(f"history must have shape {(self.m + 1, n, 2)}, got "
                              f"{past_positions.shape} and {past_velocities.shape}")
-        for idx in range(-self.m, 1):
-            self._pos[idx % self._len] = past_positions[idx + self.m]
-            self._vel[idx % self._len] = past_velocities[idx + self.m]
+        for idx in range(-self.depth, 1):
+            self._pos[idx % self._len] = past_positions[max(idx + self.m, 0)]
+            self._vel[idx % self._len] = (past_velocities[idx + self.m] if idx >= -self.m
+                                          else 0.0 * past_velocities[0])
         # the state at t = 0 is the one given, whatever the history says; the history's
         # own end point (for a constant history: r(0) and velocity 0) is kept for
         # interpolating on [-dt, 0], so a jump at t = 0 (a velocity that is not 0, a kick
@@ -69,9 +74,9 @@ class DelayBuffer:
         self._vel[slot] = velocities
 
     def _slot(self, index: int) -> int:
-        if index > self.newest or index < self.newest - self.m:
+        if index > self.newest or index < self.newest - self.depth:
             raise IndexError(f"grid index {index} not in buffer "
-                             f"[{self.newest - self.m}, {self.newest}]")
+                             f"[{self.newest - self.depth}, {self.newest}]")
         return index % self._len
 
     def position(self, index: int) -> np.ndarray:
@@ -96,14 +101,18 @@ class DelayBuffer:
 
         Needs m >= 1 (with tau = 0 the delayed position is the stage position itself).
         """
+        return self.delayed_by(n, c, self.m)
+
+    def delayed_by(self, n: int, c: float, steps: int) -> np.ndarray:
+        """Positions at time ``(n + c - steps) dt``, 1 <= steps <= depth (see :meth:`delayed`)."""
         if c == 0.0:
-            return self.position(n - self.m)
+            return self.position(n - steps)
         if c == 1.0:
-            if n + 1 - self.m == 0:  # end of a step that lies before tau: the past's r(0)
+            if n + 1 - steps == 0:  # end of a step that lies before the delay: the past's r(0)
                 return self._r0_past
-            return self.position(n + 1 - self.m)
+            return self.position(n + 1 - steps)
         if c == 0.5:
-            return self.position_half(n - self.m)
+            return self.position_half(n - steps)
         raise ValueError(f"stage offset c={c} not supported by the delay buffer")
 
     @property

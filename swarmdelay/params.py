@@ -28,6 +28,9 @@ swarms having range dependent communication delay"):
 ``init_file``           ``.npz`` with ``positions`` and ``velocities`` (``file``)
 ``init_noise``          std of a seeded Gaussian kick added to every initial position
                         and velocity component (any ``initial``; 0 = none)
+``network``             the network model group (:class:`~swarmdelay.network.NetworkParams`:
+                        model, width, max_hops, loss_prob, jitter_steps); its random
+                        draws are keyed by ``seed``
 ======================  ==========================================================
 
 Initial history: the swarm is taken to have sat still at its initial positions for all
@@ -40,6 +43,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from .errors import ConfigError, ParameterError
+from .network import NETWORK_KEYS, NetworkParams
 from .validate import choice, integer, real
 
 INTEGRATORS = ("euler", "heun", "rk4")
@@ -91,6 +95,7 @@ class SwarmParams:
     init_speed: float = 1.0
     init_file: str | None = None
     init_noise: float = 0.0
+    network: NetworkParams = NetworkParams()
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -118,6 +123,12 @@ class SwarmParams:
         if self.initial == "file" and not self.init_file:
             raise ParameterError("init_file", self.init_file,
                                  "a path to an .npz file is required when initial='file'")
+        set_("network", NetworkParams.from_value(self.network))
+        model = self.network.model
+        if model == "smooth" and self.k is None:
+            raise ParameterError("k", "sharp", "network=smooth needs a steepness k > 0")
+        if model is not None and model != "smooth" and self.k is not None:
+            raise ParameterError("k", self.k, f"is a parameter of network=smooth, not of {model}")
         steps = self.tau / self.dt
         if abs(steps - round(steps)) > _STEP_TOL * max(1.0, steps):
             raise ParameterError(
@@ -148,6 +159,11 @@ class SwarmParams:
     def sharp(self) -> bool:
         """True when H is the sharp Heaviside step (``k is None``)."""
         return self.k is None
+
+    @property
+    def network_model(self) -> str:
+        """The network model in force: ``network.model``, or step/smooth from ``k``."""
+        return self.network.model or ("step" if self.k is None else "smooth")
 
     @property
     def a_eff(self) -> float:
@@ -203,12 +219,20 @@ def ros_value(name: str, value: Any) -> Any:
         return "" if value is None else str(value)
     if name == "kappa":
         return [float(x) for x in value] if isinstance(value, (list, tuple)) else [float(value)]
+    if name.startswith("network."):  # the network group, flattened: None is "" / 0
+        return ("" if value is None else str(value)) if name == "network.model" else (
+            0 if name in ("network.max_hops", "network.jitter_steps") and value is None else
+            0.0 if value is None else value)
     return value
 
 
 def to_ros_values(params: "SwarmParams") -> dict[str, Any]:
     """Every field of ``params`` in the ROS parameter encoding (see :func:`ros_value`)."""
-    return {f.name: ros_value(f.name, getattr(params, f.name)) for f in fields(SwarmParams)}
+    out = {f.name: ros_value(f.name, getattr(params, f.name)) for f in fields(SwarmParams)
+           if f.name != "network"}
+    for key in NETWORK_KEYS:
+        out[f"network.{key}"] = ros_value(f"network.{key}", getattr(params.network, key))
+    return out
 
 
 def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -224,6 +248,14 @@ def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
         out["init_file"] = None
     if isinstance(out.get("kappa"), (list, tuple)):
         out["kappa"] = out["kappa"][0] if len(out["kappa"]) == 1 else tuple(out["kappa"])
+    net = {key[len("network."):]: out.pop(key) for key in list(out) if key.startswith("network.")}
+    if net:
+        if net.get("model") == "":
+            net["model"] = None
+        for key in ("width", "max_hops"):  # 0 (not given) is the ROS encoding of None
+            if net.get(key) in (0, 0.0):
+                net[key] = None
+        out["network"] = net
     return out
 
 

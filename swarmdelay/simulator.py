@@ -35,6 +35,9 @@ class Simulator:
         self.network = NetworkSide(params, self.agents.r, self.agents.v,
                                    init.past_positions, init.past_velocities)
         self._pairs = n * (n - 1)
+        #: per step (stage 0) under a network model: (mean delay, loss rate); empty for
+        #: the historical step/smooth rule
+        self.network_log: list[tuple[float, float]] = []
 
     @property
     def step_index(self) -> int:
@@ -47,9 +50,15 @@ class Simulator:
         frac = 0.0
         for s in range(agents.stages):
             rs, _ = agents.stage_state(s)
-            attr, rep, hsum = net.coupling(n, agents.stage_c(s), rs, self.indices, rs)
-            if s == 0:
-                frac = float(hsum.sum()) / self._pairs
+            if net.model is not None:
+                attr, rep, stats = net.coupling_model(n, agents.stage_c(s), rs, self.indices, rs)
+                if s == 0:
+                    frac = stats.delayed_fraction
+                    self.network_log.append((stats.mean_delay, stats.loss_rate))
+            else:
+                attr, rep, hsum = net.coupling(n, agents.stage_c(s), rs, self.indices, rs)
+                if s == 0:
+                    frac = float(hsum.sum()) / self._pairs
             agents.absorb(s, attr, rep)
         r, v = agents.finish()
         net.push(r, v)

@@ -22,8 +22,9 @@ import numpy as np
 
 from .history import DelayBuffer
 from .integrators import TABLEAUX, combine, stage_state
-from .kernels import coupling_sums
+from .kernels import agent_sums_from_positions, coupling_sums
 from .model import acceleration, kappa_array
+from .network import NetworkModel, NetworkStats, history_steps, positions_path
 from .params import SwarmParams
 
 
@@ -90,10 +91,15 @@ class NetworkSide:
                  past_positions: np.ndarray | None = None,
                  past_velocities: np.ndarray | None = None):
         self.params = params
+        depth = history_steps(params)
         self.history = DelayBuffer(params.delay_steps, positions, velocities, params.dt,
-                                   past_positions, past_velocities)
+                                   past_positions, past_velocities,
+                                   depth=None if depth == params.delay_steps else depth)
         self.with_repulsion = params.c_r != 0.0
         self.last_hsum: np.ndarray | None = None
+        #: the network model when delivery is per pair positions (stochastic, multihop,
+        #: loss, jitter); None for the historical h_ij path (step, smooth)
+        self.model = NetworkModel(params, positions) if positions_path(params) else None
 
     def delayed_positions(self, n: int, c: float, r_stage: np.ndarray) -> np.ndarray:
         """r_j((n + c) dt - tau) for all j; the stage positions themselves when tau = 0."""
@@ -109,6 +115,23 @@ class NetworkSide:
         out = coupling_sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
                             r_del, p.eps, p.k, p.l_r, self.with_repulsion)
         return out
+
+    def deliver(self, n: int, c: float, r_recv: np.ndarray, recv_idx: np.ndarray,
+                r_stage: np.ndarray) -> tuple[np.ndarray, NetworkStats]:
+        """Delivered positions x (G, N, 2) under the network model at stage time (n + c) dt,
+        and what the network did (needs ``self.model``; call every stage in order)."""
+        return self.model.deliver(n, c, np.ascontiguousarray(r_recv), recv_idx, r_stage,
+                                  lambda steps: self.history.delayed_by(n, c, steps))
+
+    def coupling_model(self, n: int, c: float, r_recv: np.ndarray, recv_idx: np.ndarray,
+                       r_stage: np.ndarray):
+        """(attr, rep, stats) under the network model: the delivered positions summed with
+        the agents' own kernel, so the in-process run adds exactly the emulation's bits."""
+        x, stats = self.deliver(n, c, r_recv, recv_idx, r_stage)
+        attr, rep = agent_sums_from_positions(np.ascontiguousarray(r_recv), recv_idx, x,
+                                              np.ascontiguousarray(r_stage), self.params.l_r,
+                                              self.with_repulsion)
+        return attr, rep, stats
 
     def push(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         self.history.push(positions, velocities)
