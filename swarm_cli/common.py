@@ -42,6 +42,15 @@ PARAM_HELP = {
     "init_noise": "std of a seeded Gaussian kick added to the initial state",
 }
 
+# the network group (swarmdelay.network.NetworkParams): flag dest -> (type, help)
+NETWORK_FLAGS = {
+    "network": (str, "network model: step (default), smooth (needs --k), stochastic, multihop"),
+    "network_width": (None, "stochastic: width W of p(d) = 1/(1 + exp(-(d - eps)/W))"),
+    "max_hops": (None, "multihop: most relays, each adding tau beyond eps"),
+    "loss_prob": (None, "probability q that a message beyond eps is lost (held value kept)"),
+    "jitter_steps": (None, "extra delay per message, uniform on 0..J whole steps"),
+}
+
 
 def flag_name(key: str) -> str:
     return "--" + key.replace("_", "-")
@@ -98,11 +107,37 @@ def add_param_flags(parser: argparse.ArgumentParser, names: Iterable[str] | None
     defaults = {f.name: f.default for f in fields(SwarmParams)}
     group = parser.add_argument_group("model parameters (override the config file)")
     for name in names or PARAM_FIELDS:
+        if name == "network":
+            _add_network_flags(parser)
+            continue
         d = defaults[name]
         d = "sharp" if name == "k" and d is None else d
         group.add_argument(flag_name(name), dest=name, type=_param_type(name), default=None,
                            metavar=name.upper() if name != "k" else "K|sharp",
                            help=f"{PARAM_HELP.get(name, name)} (default: {d})")
+
+
+def _add_network_flags(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("network model (config section 'network:')")
+    types = {"network": str, "network_width": _number, "max_hops": _integer,
+             "loss_prob": _number, "jitter_steps": _integer}
+    for dest, (_, text) in NETWORK_FLAGS.items():
+        group.add_argument(flag_name(dest), dest=dest, type=types[dest], default=None,
+                           metavar=dest.split("_")[-1].upper(), help=text)
+
+
+def _network_values(config_value: Any, args: argparse.Namespace) -> Any:
+    """The ``network`` group from the config's section and the flags (flags win)."""
+    from swarmdelay.network import NETWORK_KEYS, NetworkParams
+    flags = {key: getattr(args, dest, None) for key, dest in NETWORK_KEYS.items()}
+    flags = {k: v for k, v in flags.items() if v is not None}
+    if not flags:
+        return config_value
+    base = NetworkParams.from_value(config_value).to_dict() if config_value is not None else {}
+    if "model" in flags and flags["model"] != base.get("model"):
+        # another model on the command line: the file's model-specific values do not apply
+        base = {k: v for k, v in base.items() if k in ("loss_prob", "jitter_steps")}
+    return {**base, **flags}
 
 
 def add_output_flags(parser: argparse.ArgumentParser) -> None:
@@ -168,8 +203,11 @@ def resolve(args: argparse.Namespace, options: dict[str, Any] | None = None):
                 raise ConfigError(f"{source}: unknown key {key!r}; known keys: {', '.join(known)}")
     for key in PARAM_FIELDS:
         val = getattr(args, key, None)
-        if val is not None:
+        if val is not None and key != "network":
             values[key] = val
+    net = _network_values(values.get("network"), args)
+    if net is not None:
+        values["network"] = net
     for key in list(options):
         val = getattr(args, key, None)
         if val is not None:

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from . import common
 
 OPTIONS = {"save_every": 10, "transient": None, "out": None, "bag": None}
@@ -104,6 +106,11 @@ def run(args: argparse.Namespace) -> int:
                **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),
                "out": opts["out"], "bag": opts["bag"]}
+    if sim.network_log:  # what the network model did (stage 0 of every step)
+        from swarmdelay.network import summarize_network
+        log = np.asarray(sim.network_log)
+        summary["network"] = summarize_network(result.delayed_fraction[:len(log)], log[:, 0],
+                                               log[:, 1], params.network_model)
     if args.json:
         common.emit_json(summary)
     else:

@@ -323,3 +323,15 @@ class NetworkModel:
             late = float(np.count_nonzero(delay[ok]))
             mean_delay = float(delay[ok].sum()) * p.dt / delivered if delivered else float("nan")
         return x, NetworkStats(late / pairs, mean_delay, n_lost / pairs)
+
+
+def summarize_network(delayed_fraction: np.ndarray, mean_delay: np.ndarray,
+                      loss_rate: np.ndarray, model: str) -> dict[str, Any]:
+    """The JSON summary of what the network did over a run (per-step series in, means out)."""
+    def mean(a):
+        a = np.asarray(a, float)
+        a = a[np.isfinite(a)]
+        return float(a.mean()) if a.size else None
+    return {"model": model, "steps": int(len(delayed_fraction)),
+            "delayed_fraction_mean": mean(delayed_fraction), "mean_delay_mean": mean(mean_delay),
+            "loss_rate_mean": mean(loss_rate)}

@@ -35,6 +35,13 @@ CASES = [
     ("bag under a regular file", ["simulate", "--t-end", "1", "--bag", "{d}/text.txt/x.mcap"], "is a file, not a directory"),
     ("output two levels under a regular file", ["simulate", "--t-end", "1", "--out", "{d}/text.txt/a/x.npz"], "is a file, not a directory"),
     ("save_every = 0", ["simulate", "--save-every", "0", "--out", "{out}"], "save_every=0"),
+    ("loss probability outside [0, 1]", ["simulate", "--loss-prob", "1.5", "--out", "{out}"], "loss_prob=1.5"),
+    ("network width <= 0", ["simulate", "--network", "stochastic", "--network-width", "0"], "network_width=0.0"),
+    ("max hops < 1", ["simulate", "--network", "multihop", "--max-hops", "0"], "max_hops=0"),
+    ("unknown network model", ["simulate", "--network", "mesh"], "network='mesh'"),
+    ("width without the stochastic model", ["simulate", "--network-width", "0.1"], "network_width=0.1"),
+    ("hops for another model", ["simulate", "{d}/net_hops.yaml"], "max_hops=3"),
+    ("run: loss probability < 0", ["run", "--loss-prob", "-0.1", "--out", "{out}"], "loss_prob=-0.1"),
     ("run: negative tau", ["run", "--tau", "-1", "--out", "{out}"], "tau=-1.0"),
     ("run: agents_per_node = 0", ["run", "--agents-per-node", "0"], "agents_per_node=0"),
     ("run: negative step timeout", ["run", "--step-timeout", "-2"], "step_timeout=-2.0"),
@@ -64,6 +71,7 @@ def make_inputs(d: Path) -> None:
     """The scratch files the cases refer to."""
     import numpy as np
     (d / "unknown.yaml").write_text("epsilon: 0.2\n")
+    (d / "net_hops.yaml").write_text("network:\n  model: stochastic\n  width: 0.1\n  max_hops: 3\n")
     (d / "wrongtype.yaml").write_text("n_agents: many\n")
     (d / "list.yaml").write_text("- 1\n- 2\n")
     (d / "broken.yaml").write_text("eps: [0.1\n")
