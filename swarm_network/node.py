@@ -80,6 +80,7 @@ class NetworkNode(Node):
         self.monitor_acked = -1
         self.rejected: dict[str, int] = {}
         self.last_delayed_fraction = float("nan")
+        self.last_network_stats = None  # NetworkStats of the last step under a network model
         self.started_at = 0.0
         self.stepping_time = 0.0
         self._wait_since = time.monotonic()
@@ -199,11 +200,18 @@ class NetworkNode(Node):
         c = self.tableau.c[s]
         r_del = np.ascontiguousarray(self.net.delayed_positions(step, c, r_stage))
         p = self.params
-        if self.settings.delivery == "positions":
+        by_model = self.net.model is not None  # stochastic, multihop, loss, jitter
+        if by_model:  # the delivered positions themselves (several delays per sender)
+            x, stats = self.net.deliver(step, c, r_stage, self.all_idx, r_stage)
+            if s == 0:
+                self.last_delayed_fraction = stats.delayed_fraction
+                self.last_network_stats = stats
+                self._publish_state(step, stats.delayed_fraction)
+        elif self.settings.delivery == "positions":
             x, h = delivered_positions(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
         else:
             h = delivery_weights(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
-        if s == 0:
+        if s == 0 and not by_model:
             if self.active_agents.all():
                 frac = float(h.sum(axis=1).sum()) / (self.n * (self.n - 1))
             else:  # among the agents still in the run
@@ -218,7 +226,7 @@ class NetworkNode(Node):
         for g in sorted(self.active):
             rows = self.layout.group_indices(g)
             lo, hi = rows[0], rows[-1] + 1
-            if self.settings.delivery == "positions":
+            if by_model or self.settings.delivery == "positions":
                 payload = wire.encode_down_positions(rid, step, s, g, x[lo:hi])
             else:
                 payload = wire.encode_down(rid, step, s, g, h[lo:hi], p.sharp)
