@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     if sim.network_log:  # what the network model did (stage 0 of every step)
         from swarmdelay.network import summarize_network
         log = np.asarray(sim.network_log)
-        summary["network"] = summarize_network(result.delayed_fraction[:len(log)], log[:, 0],
+        summary["network_delivery"] = summarize_network(result.delayed_fraction[:len(log)], log[:, 0],
                                                log[:, 1], params.network_model)
     if args.json:
         common.emit_json(summary)

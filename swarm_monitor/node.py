@@ -71,6 +71,11 @@ class MonitorNode(Node):
         self._progress = progress
         self.dropped: list[dict] | None = None   # agents dropped from the run, when any
         self._active = np.ones(params.n_agents, np.uint8)
+        from swarmdelay.network import positions_path
+        self.with_network = positions_path(params)
+        # per step under a network model: delayed fraction, mean delay, loss rate
+        self.network_series = np.full((params.n_steps, 3), np.nan) if self.with_network else None
+        self._netstats: tuple[int, tuple] | None = None  # (step, values) awaiting its STATE
         out = {}
         if source == "network":
             self.state_sub = self.create_subscription(UInt8MultiArray, STATE_TOPIC, self._on_state,
@@ -80,6 +85,9 @@ class MonitorNode(Node):
                 out[name] = self.create_publisher(type_cls, name, qos_out)
             from geometry_msgs.msg import PoseArray
             out[topics.POSES[0]] = self.create_publisher(PoseArray, topics.POSES[0], qos_out)
+            if self.with_network:
+                from geometry_msgs.msg import Vector3Stamped
+                out[topics.NETWORK[0]] = self.create_publisher(Vector3Stamped, topics.NETWORK[0], qos_out)
         else:
             self.com_sub = self.create_subscription(Odometry, topics.COM[0], self._on_com, qos_in, raw=True)
             self.states_sub = self.create_subscription(PointCloud2, topics.STATES[0], self._on_states,
@@ -116,6 +124,9 @@ class MonitorNode(Node):
             if h.kind == wire.STOP:
                 self._finish(h.stage)
                 return
+            if h.kind == wire.NETSTATS and self.with_network:
+                self._netstats = (h.step, wire.decode_netstats(data, h))
+                return
             if h.kind != wire.STATE or h.count != self.params.n_agents:
                 raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} with count {h.count} on {STATE_TOPIC}")
             r, v, frac, active = wire.decode_state(data, h)
@@ -131,6 +142,11 @@ class MonitorNode(Node):
             self._record_drop(step, t, active)
         for topic, stamp, payload in self.cadence.step_messages(self.live, step, r, v, frac, active)[2]:
             self._emit(topic, payload, stamp)
+        if self._netstats is not None and self._netstats[0] == step:
+            vals = self._netstats[1]
+            self.network_series[step] = vals
+            self._emit(topics.NETWORK[0], msgs.encode_network(t, *vals), t)
+            self._netstats = None
         if step % ACK_EVERY == 0 or step == self.params.n_steps:
             self._ack(step)
         if self._progress is not None:

@@ -206,6 +206,9 @@ class NetworkNode(Node):
             if s == 0:
                 self.last_delayed_fraction = stats.delayed_fraction
                 self.last_network_stats = stats
+                self.state_pub.publish(wire.wrap_cdr(wire.encode_netstats(
+                    self.settings.run_id, step, stats.delayed_fraction, stats.mean_delay,
+                    stats.loss_rate)))
                 self._publish_state(step, stats.delayed_fraction)
         elif self.settings.delivery == "positions":
             x, h = delivered_positions(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)

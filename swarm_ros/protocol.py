@@ -26,6 +26,9 @@ kind               direction               payload
 ``STATE``          network -> monitor      (N, 4) grid state at ``step``, the fraction of
                                            pairs delivered delayed, then the N-byte mask
                                            of agents still in the run
+``NETSTATS``       network -> monitor      3 float64: delayed fraction, mean delay, loss
+                                           rate of ``step`` (network models only; sent
+                                           just before that step's STATE)
 ``ACK``            monitor -> network      none: the monitor has the states up to step
 ``STOP``           network -> all          none: the run is over (``stage`` = exit code)
 =================  ======================  ==============================================
@@ -50,9 +53,10 @@ HEADER = struct.Struct("<4sIqiiii")
 HEADER_SIZE = HEADER.size  # 32
 
 UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP, TABLES = 1, 2, 3, 4, 5, 6, 7, 8
+NETSTATS = 9
 KIND_NAMES = {UP: "UP", DOWN_BITS: "DOWN_BITS", DOWN_WEIGHTS: "DOWN_WEIGHTS",
               DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP",
-              TABLES: "TABLES"}
+              TABLES: "TABLES", NETSTATS: "NETSTATS"}
 
 
 class ProtocolError(ValueError):
@@ -107,6 +111,12 @@ def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_f
                  active: np.ndarray | None = None) -> bytes:
     return (_header(run_id, step, 0, -1, STATE, len(r))
             + _f64(np.concatenate([r, v], axis=1), np.array([delayed_fraction])) + _mask(active, len(r)))
+
+
+def encode_netstats(run_id: int, step: int, delayed_fraction: float, mean_delay: float,
+                    loss_rate: float) -> bytes:
+    return (_header(run_id, step, 0, -1, NETSTATS, 0)
+            + _f64(np.array([delayed_fraction, mean_delay, loss_rate])))
 
 
 def encode_control(run_id: int, kind: int, step: int, stage: int = 0, group: int = -1) -> bytes:
@@ -192,6 +202,15 @@ def decode_state(data, h: Header):
     f = raw[:32 * n + 8].view("<f8")
     state = _finite(f[:4 * n].reshape(n, 4), "STATE")
     return state[:, :2], state[:, 2:], float(f[-1]), _decode_mask(raw[32 * n + 8:])
+
+
+def decode_netstats(data, h: Header) -> tuple[float, float, float]:
+    """(delayed fraction, mean delay, loss rate) of a NETSTATS message (the mean delay is
+    NaN when every message of the step was lost)."""
+    f = _payload(data, h, 24).view("<f8")
+    if not (np.isfinite(f[0]) and np.isfinite(f[2])):
+        raise ProtocolError("NETSTATS holds NaN or inf fractions")
+    return float(f[0]), float(f[1]), float(f[2])
 
 
 # ---- the std_msgs/msg/UInt8MultiArray envelope ------------------------------------------

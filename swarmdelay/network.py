@@ -148,12 +148,23 @@ def _mix(z):
 
 
 @njit(cache=True, inline="always")
+def _step_key(seed, step):
+    return _mix(_mix(np.uint64(seed)) ^ np.uint64(step))
+
+
+@njit(cache=True, inline="always")
+def _pair_key(step_key, i, j):
+    return _mix(step_key ^ ((np.uint64(i) << _S32) | np.uint64(j)))
+
+
+@njit(cache=True, inline="always")
+def _draw(pair_key, stream):
+    return float(_mix(pair_key ^ np.uint64(stream)) >> _S11) * _TWO_M53
+
+
+@njit(cache=True, inline="always")
 def _uniform(seed, step, i, j, stream):
-    h = _mix(np.uint64(seed))
-    h = _mix(h ^ np.uint64(step))
-    h = _mix(h ^ ((np.uint64(i) << _S32) | np.uint64(j)))
-    h = _mix(h ^ np.uint64(stream))
-    return float(h >> _S11) * _TWO_M53
+    return _draw(_pair_key(_step_key(seed, step), i, j), stream)
 
 
 @njit(cache=True)
@@ -174,9 +185,13 @@ def uniform(seed: int, step: int, i, j, stream: int = 0) -> np.ndarray:
 # ---- per-pair decisions ---------------------------------------------------------------
 @njit(cache=True)
 def _decide(r_recv, recv_idx, r_tau, code, eps, k, width, max_hops, m, jitter, loss_prob,
-            seed, step, delay, weight, lost):
+            seed, step, delay, weight, lost, present):
+    # present[s] = 1 when some pair has delay s (which delayed tables are needed)
     n = r_tau.shape[0]
     eps2 = eps * eps
+    skey = _step_key(seed, step)
+    present[:] = 0
+    present[0] = 1
     for g in range(r_recv.shape[0]):
         i = recv_idx[g]
         xi = r_recv[g, 0]
@@ -191,6 +206,7 @@ def _decide(r_recv, recv_idx, r_tau, code, eps, k, width, max_hops, m, jitter, l
             dy = yi - r_tau[j, 1]
             d2 = dx * dx + dy * dy
             far = d2 > eps2
+            key = _pair_key(skey, i, j) if code == 2 or jitter > 0 or loss_prob > 0.0 else np.uint64(0)
             s = 0
             if code == 0:
                 s = m if far else 0
@@ -198,7 +214,7 @@ def _decide(r_recv, recv_idx, r_tau, code, eps, k, width, max_hops, m, jitter, l
                 weight[g, j] = smooth_h(math.sqrt(d2) - eps, k)
             elif code == 2:
                 p = 1.0 / (1.0 + math.exp(-(math.sqrt(d2) - eps) / width))
-                s = m if _uniform(seed, step, i, j, 0) < p else 0
+                s = m if _draw(key, 0) < p else 0
             else:
                 if far:
                     if eps > 0.0:
@@ -208,11 +224,12 @@ def _decide(r_recv, recv_idx, r_tau, code, eps, k, width, max_hops, m, jitter, l
                         hops = float(max_hops)
                     s = m * int(hops)
             if jitter > 0:
-                s += min(int(_uniform(seed, step, i, j, 2) * (jitter + 1)), jitter)
+                s += min(int(_draw(key, 2) * (jitter + 1)), jitter)
             delay[g, j] = s
+            present[s] = 1
             if code != 1 and s > 0:
                 weight[g, j] = 1.0
-            if loss_prob > 0.0 and far and _uniform(seed, step, i, j, 1) < loss_prob:
+            if loss_prob > 0.0 and far and _draw(key, 1) < loss_prob:
                 lost[g, j] = 1
 
 
@@ -221,22 +238,32 @@ def pair_decisions(net: NetworkParams, eps: float, k: float | None, delay_steps:
     """Per pair: delay in steps (G, N) int64, weight (G, N) (smooth H, or 1 if delayed)
     and lost (G, N) uint8, for receivers ``recv_idx`` at ``step`` from the stage positions
     ``r_recv`` and the senders' positions a delay tau earlier ``r_tau``."""
+    return _pair_decisions(net, eps, k, delay_steps, seed, step, r_recv, recv_idx, r_tau)[:3]
+
+
+def _pair_decisions(net, eps, k, delay_steps, seed, step, r_recv, recv_idx, r_tau):
     g, n = r_recv.shape[0], r_tau.shape[0]
     delay = np.empty((g, n), np.int64)
     weight = np.empty((g, n))
     lost = np.empty((g, n), np.uint8)
+    hops = net.max_hops if net.model == "multihop" else 1
+    present = np.empty(delay_steps * hops + net.jitter_steps + 1, np.uint8)
     model = net.model or ("step" if k is None else "smooth")
     _decide(np.ascontiguousarray(r_recv, dtype=float), np.ascontiguousarray(recv_idx, dtype=np.int64),
             np.ascontiguousarray(r_tau, dtype=float), _CODES[model], float(eps),
             0.0 if k is None else float(k), float(net.width or 1.0), int(net.max_hops or 1),
             int(delay_steps), int(net.jitter_steps), float(net.loss_prob), int(seed), int(step),
-            delay, weight, lost)
-    return delay, weight, lost
+            delay, weight, lost, present)
+    return delay, weight, lost, present
 
 
 @njit(cache=True)
-def _gather(recv_idx, delay, weight, lost, smooth, tables, lookup, r_now, r_tau, held, x):
+def _gather(recv_idx, delay, weight, lost, smooth, tables, lookup, r_now, r_tau, held, x, counts):
+    # counts: [late (weight sum), delay sum (steps; smooth: weight sum), lost]
     n = r_now.shape[0]
+    late = 0.0
+    dsum = 0.0
+    nlost = 0.0
     for g in range(delay.shape[0]):
         i = recv_idx[g]
         for j in range(n):
@@ -247,17 +274,24 @@ def _gather(recv_idx, delay, weight, lost, smooth, tables, lookup, r_now, r_tau,
             if lost[g, j]:
                 x[g, j, 0] = held[i, j, 0]
                 x[g, j, 1] = held[i, j, 1]
+                nlost += 1.0
                 continue
+            late += weight[g, j]
             if smooth:  # the same arithmetic as kernels._delivery
                 h = weight[g, j]
+                dsum += h
                 x[g, j, 0] = h * r_tau[j, 0] + (1.0 - h) * r_now[j, 0]
                 x[g, j, 1] = h * r_tau[j, 1] + (1.0 - h) * r_now[j, 1]
             else:
                 t = lookup[delay[g, j]]
+                dsum += delay[g, j]
                 x[g, j, 0] = tables[t, j, 0]
                 x[g, j, 1] = tables[t, j, 1]
             held[i, j, 0] = x[g, j, 0]
             held[i, j, 1] = x[g, j, 1]
+    counts[0] = late
+    counts[1] = dsum
+    counts[2] = nlost
 
 
 @dataclass(frozen=True)
@@ -299,29 +333,25 @@ class NetworkModel:
         p = self.params
         m = p.delay_steps
         r_tau = np.ascontiguousarray(delayed_by(m) if m > 0 else r_stage)
-        delay, weight, lost = pair_decisions(self.net, p.eps, p.k, m, p.seed, step, r_recv,
-                                             recv_idx, r_tau)
+        delay, weight, lost, present = _pair_decisions(self.net, p.eps, p.k, m, p.seed, step,
+                                                       r_recv, recv_idx, r_tau)
         if self.smooth:
             tables, lookup = np.empty((1, 1, 2)), np.zeros(1, np.int64)
         else:
-            uniq = np.unique(delay)
+            uniq = np.flatnonzero(present)
             tables = np.stack([np.ascontiguousarray(r_stage) if s == 0 else delayed_by(int(s))
                                for s in uniq])
             lookup = np.full(int(uniq[-1]) + 1, -1, np.int64)
             lookup[uniq] = np.arange(len(uniq))
         x = np.empty((r_recv.shape[0], r_stage.shape[0], 2))
+        counts = np.zeros(3)
         _gather(np.ascontiguousarray(recv_idx, dtype=np.int64), delay, weight, lost, self.smooth,
-                tables, lookup, np.ascontiguousarray(r_stage), r_tau, self.held, x)
+                tables, lookup, np.ascontiguousarray(r_stage), r_tau, self.held, x, counts)
         pairs = max(r_recv.shape[0] * (r_stage.shape[0] - 1), 1)
-        n_lost = int(lost.sum())
+        late, dsum, n_lost = counts
         delivered = pairs - n_lost
-        ok = lost == 0
-        if self.smooth:
-            late = float(weight[ok].sum())
-            mean_delay = late * p.tau / delivered if delivered else float("nan")
-        else:
-            late = float(np.count_nonzero(delay[ok]))
-            mean_delay = float(delay[ok].sum()) * p.dt / delivered if delivered else float("nan")
+        unit = p.tau if self.smooth else p.dt
+        mean_delay = dsum * unit / delivered if delivered else float("nan")
         return x, NetworkStats(late / pairs, mean_delay, n_lost / pairs)
 
 

@@ -15,6 +15,19 @@ def _json(cmd, *args):
     return json.loads(proc.stdout)
 
 
+def _network_messages(path):
+    """(steps, 3) delayed fraction, mean delay, loss rate from /swarm/network, read with
+    the mcap library and decoded field by field."""
+    from mcap.reader import make_reader
+    from swarmdelay.recording.messages import decode_point
+    rows = []
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/swarm/network"]):
+            rows.append((message.log_time, *decode_point(message.data)[1]))
+    rows.sort()
+    return np.array([r[1:] for r in rows])
+
+
 CASES = {
     "stochastic+loss, batched": (["--n-agents", "8", "--eps", "0.3", "--seed", "5", "--network", "stochastic",
                                   "--network-width", "0.1", "--loss-prob", "0.2"],
@@ -38,6 +51,17 @@ def test_run_equals_simulate_under_the_network_model(swarm_cmd, tmp_path, ros_do
     assert a["positions"].shape == (301, int(args[1]), 2)
     for key in ("positions", "velocities", "delayed_fraction"):
         assert np.array_equal(a[key], b[key]), key
+    # the monitor reports what the network did: on /swarm/network in the bag, per step
+    # equal to what the simulator recorded, and summarised in the JSON
+    run_net, sim_net = _network_messages(tmp_path / "r.mcap"), None
+    assert len(run_net) == 300 and np.array_equal(run_net[:, 0], a["delayed_fraction"][:300])
+    ss_bag = _json(swarm_cmd, "simulate", *args, "--save-every", "1", "--bag", str(tmp_path / "s.mcap"), "-q")
+    sim_net = _network_messages(tmp_path / "s.mcap")
+    assert np.array_equal(run_net, sim_net, equal_nan=True)
+    assert rs["network_delivery"] == ss["network_delivery"] == ss_bag["network_delivery"]
+    assert rs["network_delivery"]["steps"] == 300
+    if "--loss-prob" in args:
+        assert 0 < rs["network_delivery"]["loss_rate_mean"] < 0.2
     # the draws matter: the run is not the step rule's
     st = _json(swarm_cmd, "simulate", *args[:6], "--t-end", "3", "--save-every", "1",
                "--out", str(tmp_path / "step.npz"), "-q")
@@ -53,4 +77,4 @@ def test_explicit_step_equals_unset_network(swarm_cmd, tmp_path):
     for key in ("positions", "velocities", "delayed_fraction"):
         assert np.array_equal(np.load(tmp_path / "a.npz")[key], np.load(tmp_path / "b.npz")[key]), key
     assert a["metrics"] == b["metrics"] and a["params"]["network"]["model"] == "step"
-    assert "network" not in a  # no per-pair network model ran
+    assert "network_delivery" not in a  # no per-pair network model ran

@@ -184,6 +184,12 @@ def encode_point(t: float, point: np.ndarray) -> bytes:
     return bytes(w)
 
 
+def encode_network(t: float, delayed_fraction: float, mean_delay: float, loss_rate: float) -> bytes:
+    """``geometry_msgs/msg/Vector3Stamped`` of what the network did at time ``t`` (the CDR
+    layout is PointStamped's: header and three doubles); read back with :func:`decode_point`."""
+    return encode_point(t, np.array([delayed_fraction, mean_delay, loss_rate], dtype=float))
+
+
 def pose_rows(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
     """(N, 7) poses ``x, y, z, qx, qy, qz, qw`` with heading = velocity direction."""
     r = np.asarray(positions, dtype=float)

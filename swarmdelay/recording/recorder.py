@@ -94,7 +94,9 @@ class SwarmRecorder:
         self.bag = BagWriter(path, **writer_options)
         try:
             qos = dict(qos or {})
-            for topic, type_name in topics.RECORDED:
+            from ..network import positions_path
+            extra = topics.RECORDED_WITH_NETWORK if positions_path(params) else ()
+            for topic, type_name in (*topics.RECORDED, *extra):
                 self.bag.add_topic(topic, type_name, qos.get(topic, DEFAULT_QOS))
             self.bag.add_metadata(topics.METADATA_PARAMS, params.to_dict())
             self.bag.add_metadata(topics.METADATA_RUN,
@@ -148,6 +150,9 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     def emit(step: int, r: np.ndarray, v: np.ndarray, frac: float) -> None:
         for topic, t, data in cadence.step_messages(live, step, r, v, frac)[2]:
             recorder.write(topic, t, data)
+        if step < len(sim.network_log):  # under a network model, as the monitor records it
+            t = step * p.dt
+            recorder.write(topics.NETWORK[0], t, msgs.encode_network(t, frac, *sim.network_log[step]))
 
     result = sim.run(n_steps=n_steps, save_every=save_every, progress=progress,
                      progress_every=progress_every, observer=emit)

@@ -22,6 +22,11 @@ Recorded (the bag of a run, what ``swarm analyze`` reads)
                                                        ``record_every`` steps
 ``/swarm/status``     diagnostic_msgs/msg/DiagnosticArray  live classification (state,
                                                        dynamics, metrics as key/values)
+``/swarm/network``    geometry_msgs/msg/Vector3Stamped  under a network model (stochastic,
+                                                       multihop, loss, jitter) only, every
+                                                       step: what the network did, x = delayed
+                                                       fraction, y = mean delay (time units),
+                                                       z = loss rate (lost per pair)
 
 Internal (the lockstep protocol between the nodes, ``std_msgs/msg/UInt8MultiArray`` with
 the binary header of :mod:`swarm_ros.protocol`; never recorded)
@@ -57,7 +62,11 @@ POINCARE = ("/swarm/poincare", "geometry_msgs/msg/PointStamped")
 POSES = ("/swarm/poses", "geometry_msgs/msg/PoseArray")
 STATUS = ("/swarm/status", "diagnostic_msgs/msg/DiagnosticArray")
 
+NETWORK = ("/swarm/network", "geometry_msgs/msg/Vector3Stamped")
+
 RECORDED = (CLOCK, STATES, COM, POINCARE, POSES, STATUS)
+#: recorded in addition to RECORDED when the run has a network model (``positions_path``)
+RECORDED_WITH_NETWORK = (NETWORK,)
 
 #: field layout of /swarm/states points: (name, offset bytes, PointField datatype, count)
 STATE_FIELDS = (("x", 0, 8, 1), ("y", 8, 8, 1), ("z", 16, 8, 1),
