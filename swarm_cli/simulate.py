@@ -50,6 +50,12 @@ def human_summary(summary: dict) -> str:
         f"  window    t = {m['window'][0]:g} .. {m['window'][1]:g}; "
         f"{m['section_points']} section points; delayed pairs {m.get('delayed_fraction', float('nan')):.1%}",
     ]
+    net = summary.get("network_delivery")
+    if net:
+        md = net["mean_delay_mean"]
+        lines.append(f"  network   {net['model']}: delayed {net['delayed_fraction_mean']:.1%} of pairs, "
+                     f"mean delay {'-' if md is None else f'{md:.3f}'}, lost {net['loss_rate_mean']:.1%} "
+                     f"(means over {net['steps']} steps)")
     if summary.get("wall_time_s") is not None:
         lines.append(f"  wall      {summary['wall_time_s']:.1f} s "
                      f"({1e3 * summary['wall_time_s'] / p['t_end']:.1f} ms per time unit)")
