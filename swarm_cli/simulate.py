@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from . import common
 
 OPTIONS = {"save_every": 10, "transient": None, "out": None, "bag": None}
@@ -48,6 +50,12 @@ def human_summary(summary: dict) -> str:
         f"  window    t = {m['window'][0]:g} .. {m['window'][1]:g}; "
         f"{m['section_points']} section points; delayed pairs {m.get('delayed_fraction', float('nan')):.1%}",
     ]
+    net = summary.get("network_delivery")
+    if net:
+        md = net["mean_delay_mean"]
+        lines.append(f"  network   {net['model']}: delayed {net['delayed_fraction_mean']:.1%} of pairs, "
+                     f"mean delay {'-' if md is None else f'{md:.3f}'}, lost {net['loss_rate_mean']:.1%} "
+                     f"(means over {net['steps']} steps)")
     if summary.get("wall_time_s") is not None:
         lines.append(f"  wall      {summary['wall_time_s']:.1f} s "
                      f"({1e3 * summary['wall_time_s'] / p['t_end']:.1f} ms per time unit)")
@@ -104,6 +112,11 @@ def run(args: argparse.Namespace) -> int:
                **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),
                "out": opts["out"], "bag": opts["bag"]}
+    if sim.network_log:  # what the network model did (stage 0 of every step)
+        from swarmdelay.network import summarize_network
+        log = np.asarray(sim.network_log)
+        summary["network_delivery"] = summarize_network(result.delayed_fraction[:len(log)], log[:, 0],
+                                               log[:, 1], params.network_model)
     if args.json:
         common.emit_json(summary)
     else:
