@@ -15,7 +15,7 @@ def register(sub) -> None:
                     "a recorded run alone: a ROS 2 bag (.mcap, also one whose recording was "
                     "killed: what is there is analysed, and it says so) or a trajectory "
                     "(.npz of `swarm simulate --out`).")
-    p.add_argument("source", metavar="RUN.mcap|TRAJ.npz", help="the recorded run")
+    p.add_argument("source", metavar="RUN.mcap|RUN/|TRAJ.npz", help="the recorded run (bag file, bag directory or trajectory)")
     p.add_argument("--transient", type=float, default=None, metavar="T",
                    help="time units discarded before classifying (default: half the run)")
     p.add_argument("--plots", default=None, metavar="DIR",
@@ -29,9 +29,12 @@ def register(sub) -> None:
 def load_source(path: str):
     """A recorded run -> (Trajectory, info dict with truncated/problem/run_info/status)."""
     from swarmdelay.errors import DataError
-    src = Path(path)
-    if not src.exists():
+    from swarmdelay.recording.bagread import resolve_bag
+    if not Path(path).exists():
         raise DataError(f"{path!r}: no such file")
+    src = resolve_bag(path)  # a rosbag2 bag directory -> its .mcap
+    if not src.exists():
+        raise DataError(f"{path!r}: {str(src)!r} is missing")
     with open(src, "rb") as fh:
         head = fh.read(8)
     if head.startswith(b"\x89MCAP"):

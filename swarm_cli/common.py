@@ -199,6 +199,17 @@ def _existing_ancestor(path: Path) -> Path:
     return anc
 
 
+def check_bag_writable(path: str | Path, what: str = "--out") -> Path:
+    """Fail early when the bag ``path`` (``RUN.mcap``, or a bag directory ``RUN/``) cannot
+    be written; returns the .mcap file that will be written."""
+    from swarmdelay.recording.bag import bag_target
+    mcap, directory = bag_target(path)
+    if directory is not None and not directory.is_dir():
+        check_writable(directory, what)  # its parent must exist and be writable
+        return mcap
+    return check_writable(mcap, what)
+
+
 def check_writable(path: str | Path, what: str = "output") -> Path:
     """Fail early (before any work) when the file ``path`` cannot be written."""
     import os
@@ -229,5 +240,5 @@ def check_output_dir(path: str | Path, what: str = "output directory") -> Path:
 
 
 __all__ = ["add_config_argument", "add_param_flags", "add_output_flags", "resolve",
-           "emit_json", "to_jsonable", "Progress", "CountProgress", "log", "check_writable", "check_output_dir", "load_yaml",
+           "emit_json", "to_jsonable", "Progress", "CountProgress", "log", "check_writable", "check_bag_writable", "check_output_dir", "load_yaml",
            "ParameterError", "ConfigError"]

@@ -12,7 +12,7 @@ def register(sub) -> None:
         description="Print what `ros2 bag info` prints for an MCAP bag (size, duration, "
                     "start and end, message counts per topic, types, QoS) and the run's "
                     "parameters stored in the bag. Times are simulated time (s).")
-    p.add_argument("bag", metavar="RUN.mcap", help="the bag")
+    p.add_argument("bag", metavar="RUN.mcap|RUN/", help="the bag (an MCAP file or a rosbag2 bag directory)")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary")
     p.set_defaults(func=run)
 

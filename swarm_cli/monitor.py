@@ -35,7 +35,7 @@ def register(sub) -> None:
                    help="time units discarded before classifying (default: half the run)")
     g.add_argument("--idle-timeout", dest="idle_timeout", type=float, default=None, metavar="S",
                    help="stop when no message came for S seconds after the first (default 30)")
-    g.add_argument("--out", default=None, metavar="MON.mcap", help="record what the monitor publishes")
+    g.add_argument("--out", default=None, metavar="MON.mcap|MON/", help="record what the monitor publishes (an MCAP file or a bag directory)")
     g.add_argument("--domain-id", dest="domain_id", type=int, default=None, metavar="ID",
                    help="ROS_DOMAIN_ID to listen on (default: the environment's)")
     common.add_output_flags(p)
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if record_every < 1:
         raise ConfigError(f"invalid record_every={record_every}: must be >= 1")
     if opts["out"]:
-        common.check_writable(opts["out"], "--out")
+        common.check_bag_writable(opts["out"], "--out")
     if opts["domain_id"] is not None:
         os.environ["ROS_DOMAIN_ID"] = str(int(opts["domain_id"]))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -13,7 +13,7 @@ def register(sub) -> None:
                     "bytes, recorded QoS) in stamp order, paced by the recorded times, and "
                     "/clock so nodes with use_sim_time follow. Ctrl-C stops cleanly. Uses "
                     "ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE from the environment.")
-    p.add_argument("bag", metavar="RUN.mcap", help="the bag")
+    p.add_argument("bag", metavar="RUN.mcap|RUN/", help="the bag (an MCAP file or a rosbag2 bag directory)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R",
                    help="simulated seconds per wall second (default 1; 0: as fast as possible)")
     p.add_argument("--loop", action="store_true", help="start over at the end, until stopped")

@@ -30,7 +30,7 @@ def register(sub) -> None:
     common.add_config_argument(p)
     common.add_param_flags(p)
     g = p.add_argument_group("run options (also accepted as keys of the config file)")
-    g.add_argument("--out", default=None, metavar="RUN.mcap", help="record the run as a rosbag2 MCAP")
+    g.add_argument("--out", default=None, metavar="RUN.mcap|RUN/", help="record the run as a rosbag2 MCAP file, or as a bag directory RUN/ (metadata.yaml + RUN_0.mcap, as ros2 bag record -s mcap)")
     g.add_argument("--trajectory", default=None, metavar="TRAJ.npz",
                    help="also save the trajectory in the layout of 'swarm simulate --out'")
     g.add_argument("--agents-per-node", dest="agents_per_node", type=int, default=None, metavar="G",
@@ -93,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from None
     layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
-    for key in ("out", "trajectory"):
-        if opts[key]:
-            common.check_writable(opts[key], f"--{key}")
+    if opts["out"]:
+        common.check_bag_writable(opts["out"], "--out")
+    if opts["trajectory"]:
+        common.check_writable(opts["trajectory"], "--trajectory")
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)

@@ -21,7 +21,7 @@ def register(sub) -> None:
     g = p.add_argument_group("run options")
     g.add_argument("--out", default=None, metavar="TRAJ.npz",
                    help="save t, positions, velocities (and the CoM series) to this .npz")
-    g.add_argument("--bag", default=None, metavar="RUN.mcap",
+    g.add_argument("--bag", default=None, metavar="RUN.mcap|RUN/",
                    help="record the run as a ROS 2 bag (MCAP) with the emulation's topics, "
                         "the swarm every --save-every steps")
     g.add_argument("--save-every", dest="save_every", type=int, default=None, metavar="K",
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     if opts["out"]:
         common.check_writable(opts["out"], "--out")
     if opts["bag"]:
-        common.check_writable(opts["bag"], "--bag")
+        common.check_bag_writable(opts["bag"], "--bag")
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory

@@ -12,7 +12,7 @@ def register(sub) -> None:
         description="Render the swarm of a recorded run: agents coloured by rotation sense "
                     "about the centre of mass, the CoM and its trail. .mp4 needs an ffmpeg "
                     "(the imageio-ffmpeg wheel ships one); .gif works without.")
-    p.add_argument("source", metavar="RUN.mcap|TRAJ.npz", help="the recorded run")
+    p.add_argument("source", metavar="RUN.mcap|RUN/|TRAJ.npz", help="the recorded run (bag file, bag directory or trajectory)")
     p.add_argument("out", metavar="OUT.mp4|OUT.gif", help="the video to write")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     p.add_argument("--speed", type=float, default=10.0,

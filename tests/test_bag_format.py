@@ -67,7 +67,7 @@ def test_header_profile_and_metadata_records(recorded):
     r = _reader(path)
     assert r.get_header().profile == "ros2"
     md = {m.name: m.metadata for m in r.iter_metadata()}
-    assert set(md) == {topics.METADATA_PARAMS, topics.METADATA_RUN}
+    assert set(md) == {topics.METADATA_PARAMS, topics.METADATA_RUN, "rosbag2"}
     back = {k: json.loads(v) for k, v in md[topics.METADATA_PARAMS].items()}
     assert back == params.to_dict()
     assert json.loads(md[topics.METADATA_RUN]["record_every"]) == SAVE_EVERY

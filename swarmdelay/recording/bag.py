@@ -20,7 +20,16 @@ readable (:mod:`swarmdelay.recording.bagread` scans such a file). Chunks are sma
 ``flush_interval`` seconds of wall time, so a slow run loses at most that much.
 
 Metadata records ``swarm_params`` and ``swarm_run`` (:mod:`swarmdelay.recording.topics`) say how
-the bag was made; :func:`encode_metadata` stores each value as JSON text.
+the bag was made; :func:`encode_metadata` stores each value as JSON text. On ``finish()`` the
+writer adds rosbag2's own record as ``rosbag2_storage_mcap`` writes it: name ``rosbag2``, key
+``serialized_metadata`` holding the YAML of rosbag2's bag metadata (version 9, the mapping
+that ``metadata.yaml`` holds under ``rosbag2_bagfile_information``).
+
+Two forms, as ``ros2 bag record -s mcap`` has them: a single file (``run.mcap``), or a bag
+directory (a path ending in ``/`` or an existing directory, ``run/``) holding
+``run/run_0.mcap`` and ``run/metadata.yaml`` (written on ``finish()``; a killed run leaves
+the ``.mcap`` alone, which the reader finds anyway). :func:`bag_target` maps the one to the
+other.
 """
 from __future__ import annotations
 
@@ -49,6 +58,29 @@ _OLD_LIVELINESS = {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4:
 
 DEFAULT_CHUNK_SIZE = 256 * 1024
 ROS2_PROFILE = "ros2"
+#: rosbag2's metadata version of Jazzy (string QoS enums), its metadata record and file
+ROSBAG2_VERSION = 9
+ROSBAG2_RECORD = "rosbag2"
+ROSBAG2_RECORD_KEY = "serialized_metadata"
+METADATA_FILE = "metadata.yaml"
+ROS_DISTRO = "jazzy"
+
+
+def is_bag_directory(path: str | Path) -> bool:
+    """Whether ``path`` names the directory form (ends in ``/`` or is an existing directory)."""
+    return str(path).endswith(("/", os.sep)) or Path(path).is_dir()
+
+
+def bag_target(path: str | Path) -> tuple[Path, Path | None]:
+    """``(the .mcap file to write, the bag directory or None)`` for an output path.
+
+    ``run.mcap`` -> ``(run.mcap, None)``; ``run/`` -> ``(run/run_0.mcap, run)``, the names
+    ``ros2 bag record -s mcap -o run`` uses.
+    """
+    if not is_bag_directory(path):
+        return Path(path), None
+    directory = Path(path)
+    return directory / f"{directory.resolve().name}_0.mcap", directory
 
 
 @dataclass(frozen=True)
@@ -233,8 +265,10 @@ class BagWriter:
             raise ValueError(f"invalid compression={compression!r}: must be one of {', '.join(kinds)}")
         if chunk_size < 1024:
             raise ValueError(f"invalid chunk_size={chunk_size!r}: must be >= 1024 bytes")
-        self.path = Path(path)
+        self.path, self.directory = bag_target(path)
         try:
+            if self.directory is not None:
+                self.directory.mkdir(parents=False, exist_ok=True)
             self._file = _UnbufferedFile(self.path)
         except OSError as exc:
             raise DataError(f"bag {str(self.path)!r}: cannot write ({exc.strerror})") from None
@@ -245,6 +279,8 @@ class BagWriter:
         self._channels: dict[str, int] = {}
         self._types: dict[str, str] = {}
         self._seq: dict[int, int] = {}
+        self._qos: dict[str, list[QosProfile]] = {}
+        self._time_range: list[int] | None = None  # [first, last] log time, ns
         self._flush_interval = float(flush_interval)
         self._chunk_opened: float | None = None
         self.message_count = 0
@@ -278,6 +314,7 @@ class BagWriter:
                       "topic_type_hash": rosidl.type_hash(full)})
         self._channels[topic] = cid
         self._types[topic] = full
+        self._qos[topic] = profiles
         self._seq[cid] = 0
         return cid
 
@@ -308,6 +345,12 @@ class BagWriter:
                                                   else publish_time_ns), sequence=seq)
         self.message_count += 1
         self.bytes_written += len(data)
+        stamp = int(log_time_ns)
+        if self._time_range is None:
+            self._time_range = [stamp, stamp]
+        else:
+            self._time_range[0] = min(self._time_range[0], stamp)
+            self._time_range[1] = max(self._time_range[1], stamp)
         if self._flush_interval > 0:
             now = time.monotonic()
             if self._chunk_opened is None:
@@ -323,14 +366,48 @@ class BagWriter:
 
     # ---- end ------------------------------------------------------------------
     def finish(self) -> None:
-        """Write the last chunk, the summary and the footer, and close. Idempotent."""
+        """Write rosbag2's metadata record, the last chunk, the summary and the footer, and
+        close; in the directory form then ``metadata.yaml``. Idempotent."""
         if self._finished:
             return
         self._finished = True
+        import yaml
+        info = self.rosbag2_metadata()
         try:
+            self._writer.add_metadata(ROSBAG2_RECORD, {ROSBAG2_RECORD_KEY: yaml.safe_dump(
+                info, sort_keys=False, default_flow_style=False)})
             self._writer.finish()
         finally:
             self._file.close()
+        if self.directory is not None:
+            tmp = self.directory / (METADATA_FILE + ".tmp")
+            tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info},
+                                          sort_keys=False, default_flow_style=False))
+            tmp.replace(self.directory / METADATA_FILE)
+
+    def rosbag2_metadata(self) -> dict[str, Any]:
+        """rosbag2's bag metadata (version 9) of what was written so far, as a mapping."""
+        import yaml
+        start, end = self._time_range or (0, 0)
+        counts = {topic: self._seq[cid] for topic, cid in self._channels.items()}
+        def span() -> dict[str, Any]:  # fresh dicts each time: no YAML anchors
+            return {"starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": end - start}}
+        return {
+            "version": ROSBAG2_VERSION, "storage_identifier": "mcap",
+            "duration": span()["duration"], "starting_time": span()["starting_time"],
+            "message_count": self.message_count,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": topic, "type": self._types[topic],
+                                    "serialization_format": "cdr",
+                                    "offered_qos_profiles": yaml.safe_load(qos_yaml(self._qos[topic])),
+                                    "type_description_hash": rosidl.type_hash(self._types[topic])},
+                 "message_count": counts[topic]} for topic in self._channels],
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [self.path.name],
+            "files": [{"path": self.path.name, **span(), "message_count": self.message_count}],
+            "custom_data": {}, "ros_distro": ROS_DISTRO,
+        }
 
     close = finish
 

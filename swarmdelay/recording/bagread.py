@@ -25,7 +25,7 @@ from ..trajectory import Trajectory
 
 from . import messages as msgs
 from . import topics
-from .bag import QosProfile, decode_metadata, parse_qos_yaml
+from .bag import METADATA_FILE, QosProfile, decode_metadata, parse_qos_yaml
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -96,12 +96,39 @@ class BagContents:
         return dict(self.metadata.get(topics.METADATA_RUN, {}))
 
 
-def _open_checked(path: str | Path):
+def resolve_bag(path: str | Path) -> Path:
+    """The ``.mcap`` file of a bag given as the file or as a rosbag2 bag directory.
+
+    A directory's file is the one its ``metadata.yaml`` names; without ``metadata.yaml`` (a
+    recording killed before it was written) the directory's only ``.mcap`` file.
+    """
     path = Path(path)
+    if not path.is_dir():
+        return path
+    meta = path / METADATA_FILE
+    if meta.is_file():
+        import yaml
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            names = [Path(str(n)).name for n in info["relative_file_paths"]]
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+            raise DataError(f"bag {str(path)!r}: unreadable {METADATA_FILE} "
+                            f"({type(exc).__name__}: {exc})".replace("\n", " ")) from None
+        if len(names) != 1:
+            raise DataError(f"bag {str(path)!r}: {METADATA_FILE} lists {len(names)} files "
+                            "(split bags are not supported)")
+        return path / names[0]
+    found = sorted(path.glob("*.mcap"))
+    if len(found) != 1:
+        raise DataError(f"bag {str(path)!r} is a directory with {len(found)} .mcap files "
+                        f"and no {METADATA_FILE}")
+    return found[0]
+
+
+def _open_checked(path: str | Path):
+    path = resolve_bag(path)
     if not path.exists():
         raise DataError(f"bag {str(path)!r}: no such file")
-    if path.is_dir():
-        raise DataError(f"bag {str(path)!r} is a directory (give the .mcap file inside it)")
     try:
         fh = open(path, "rb")
     except OSError as exc:
