@@ -28,6 +28,8 @@ def register(sub) -> None:
                    help="keep every K-th step of the agent states (default 10)")
     g.add_argument("--transient", type=float, default=None, metavar="T",
                    help="time units discarded before classifying (default: half the run)")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(g)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -58,6 +60,22 @@ def human_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _start_live(address, params, args, save_every):
+    """Start the live server; returns (feed, the simulator observer without a bag)."""
+    from swarm_monitor.live import LiveFeed
+    from swarmdelay.analysis.live import LiveAnalysis
+    feed = LiveFeed(address, params, rate=args.live_rate).start()
+    common.log(f"live: Foxglove at {address.url}, page at http://{address.host}:{address.port + 1}/",
+               args.quiet)
+    live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, save_every)
+
+    def observer(step, r, v, frac):
+        live.add_state(step, r, v, frac)
+        live.due_status(step * params.dt)
+        feed.offer(step, step * params.dt, r, v, frac, live)
+    return feed, observer
+
+
 def _f(x) -> str:
     return "-" if x is None else f"{x:.4f}"
 
@@ -72,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         common.check_writable(opts["out"], "--out")
     if opts["bag"]:
         common.check_bag_writable(opts["bag"], "--bag")
+    from swarm_monitor.live import live_from_args
+    live_address = live_from_args(args)  # a bad --live fails here, before any work
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory
@@ -84,11 +104,17 @@ def run(args: argparse.Namespace) -> int:
         from swarmdelay.recording.recorder import SwarmRecorder, record_simulation
         recorder = SwarmRecorder(opts["bag"], params, {"source": "swarm simulate",
                                  "layout": "in-process simulator", "record_every": save_every})
+    feed = observer = None
+    if live_address is not None:
+        feed, observer = _start_live(live_address, params, args, save_every)
     try:
         if recorder is None:
-            result = sim.run(save_every=save_every, progress=progress)
+            result = sim.run(save_every=save_every, progress=progress,
+                             **({"observer": observer} if observer else {}))
         else:
-            result = record_simulation(sim, recorder, save_every=save_every, progress=progress)
+            result = record_simulation(sim, recorder, save_every=save_every, progress=progress,
+                                       observer=feed and (lambda s, r, v, f, live: feed.offer(
+                                           s, s * params.dt, r, v, f, live)))
         if opts["out"]:
             save_trajectory(opts["out"], result)
         try:
@@ -100,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if recorder is not None:
             recorder.finish()
+        if feed is not None:
+            feed.stop()
     summary = {"command": "simulate", "success": result.success, "message": result.message,
                **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),

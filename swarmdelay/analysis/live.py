@@ -54,6 +54,7 @@ class LiveAnalysis:
         self.steps_done = 0      # CoM samples held (steps 0 .. steps_done - 1)
         self.snapshots = 0
         self.crossing_times: list[float] = []
+        self.last_status: dict[str, Any] | None = None  # the latest due_status summary
         self.crossing_points: list[np.ndarray] = []
         self._pending: list[int] = []   # brackets [i, i+1] waiting for sample i+2
         self._next_status = STATUS_EVERY
@@ -143,9 +144,10 @@ class LiveAnalysis:
             return None
         self._next_status += STATUS_EVERY
         try:
-            return self.summary(max(t / 2, t - LIVE_WINDOW))
+            self.last_status = self.summary(max(t / 2, t - LIVE_WINDOW))
         except ValueError:
             return None
+        return self.last_status
 
     def summary(self, transient: float | None = None) -> dict[str, Any]:
         """:func:`analyze_run` of everything so far (``transient`` default: half)."""

@@ -123,7 +123,8 @@ class SwarmRecorder:
 
 def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int = 1,
                       n_steps: int | None = None, progress: ProgressFn | None = None,
-                      progress_every: int = 1000, pose_every: int = POSE_EVERY) -> Trajectory:
+                      progress_every: int = 1000, pose_every: int = POSE_EVERY,
+                      observer=None) -> Trajectory:
     """Run ``sim`` like :meth:`Simulator.run`, recording every step as the monitor node does.
 
     Each step is handed, once its delayed fraction is known (after the next step), to the
@@ -133,7 +134,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     (:meth:`SwarmRecorder.status`).
 
     The returned arrays equal those of ``Simulator.run`` with the same arguments (a test
-    checks this); ``result.extra["live"]`` is the LiveAnalysis.
+    checks this); ``result.extra["live"]`` is the LiveAnalysis. ``observer(step, r, v,
+    frac, live)``, if given, is called after each step is recorded (the live view).
     """
     from ..analysis.live import LiveAnalysis
     p = sim.params
@@ -148,6 +150,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     def emit(step: int, r: np.ndarray, v: np.ndarray, frac: float) -> None:
         for topic, t, data in cadence.step_messages(live, step, r, v, frac)[2]:
             recorder.write(topic, t, data)
+        if observer is not None:
+            observer(step, r, v, frac, live)
 
     result = sim.run(n_steps=n_steps, save_every=save_every, progress=progress,
                      progress_every=progress_every, observer=emit)
