@@ -38,6 +38,8 @@ def register(sub) -> None:
     g.add_argument("--out", default=None, metavar="MON.mcap|MON/", help="record what the monitor publishes (an MCAP file or a bag directory)")
     g.add_argument("--domain-id", dest="domain_id", type=int, default=None, metavar="ID",
                    help="ROS_DOMAIN_ID to listen on (default: the environment's)")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(g)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -60,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"invalid record_every={record_every}: must be >= 1")
     if opts["out"]:
         common.check_bag_writable(opts["out"], "--out")
+    from swarm_monitor.live import LiveFeed, live_from_args
+    live_address = live_from_args(args)
     if opts["domain_id"] is not None:
         os.environ["ROS_DOMAIN_ID"] = str(int(opts["domain_id"]))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -75,11 +79,14 @@ def run(args: argparse.Namespace) -> int:
                                                        "record_every": record_every})
     ctx = init_context([])
     interrupted = False
+    node = None
     try:
         progress = common.Progress("monitor", enabled=not args.quiet, unit_dt=params.dt)
         node = MonitorNode(params, 0, record_every, record_every, recorder, RECEIVE_ALL, PUBLISHED,
                            LOCKSTEP, source="topics", transient=opts["transient"],
                            progress=progress, **lean_node_options(ctx))
+        if live_address is not None:
+            node.live_feed = LiveFeed(live_address, params, rate=args.live_rate).start()
         ex = make_executor(ctx)
         ex.add_node(node)
         common.log(f"monitor: listening on /swarm/com and /swarm/states (ROS_DOMAIN_ID="
@@ -112,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if recorder is not None:
             recorder.finish()
+        if node is not None and node.live_feed is not None:
+            node.live_feed.stop()
         rclpy.try_shutdown(context=ctx)
     if args.json:
         common.emit_json(summary)

@@ -26,6 +26,8 @@ def register(sub) -> None:
     p.add_argument("--wait-subscribers", dest="wait_subscribers", type=float, default=0.0,
                    metavar="S", help="wait up to S seconds for a subscriber on every topic "
                                      "before publishing (default 0: do not wait)")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(p)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -42,11 +44,18 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise ConfigError(f"topic(s) {', '.join(unknown)} not in the bag; it has "
                           f"{', '.join(sorted(recorded))}")
+    from swarm_monitor.live import live_from_args
+    live_address = live_from_args(args)
+    feed, on_message = (None, None) if live_address is None else _live(live_address, args)
     from swarmdelay.progress import CountProgress
     progress = CountProgress("replay", "message", enabled=not args.quiet)
     common.log(f"replay: {args.bag} at rate {args.rate:g}" + (" (looping)" if args.loop else ""),
                args.quiet)
-    res = play_bag(args.bag, opts, progress=progress)
+    try:
+        res = play_bag(args.bag, opts, progress=progress, on_message=on_message)
+    finally:
+        if feed is not None:
+            feed.stop()
     summary = {"command": "replay", "bag": args.bag, "published": res.published,
                "clock_published": res.clock_published, "loops": res.loops,
                "stopped_by_signal": res.stopped, "wall_time_s": res.wall_time,
@@ -63,3 +72,24 @@ def run(args: argparse.Namespace) -> int:
         if res.unmatched:
             print("  no subscriber appeared on: " + ", ".join(res.unmatched))
     return 0
+
+
+def _live(address, args):
+    """A live feed of the replayed /swarm/states (the swarm snapshots of the bag)."""
+    from swarm_monitor.live import LiveFeed
+    from swarmdelay.errors import DataError
+    from swarmdelay.recording import messages as msgs
+    from swarmdelay.recording import topics
+    from swarmdelay.recording.bagread import scan_bag
+    params = scan_bag(args.bag, topics_wanted=[]).params
+    if params is None:
+        raise DataError(f"bag {args.bag!r} holds no swarm_params metadata: --live needs them")
+    feed = LiveFeed(address, params, rate=args.live_rate).start()
+    common.log(f"live: Foxglove at {address.url}, page at http://{address.host}:{address.port + 1}/",
+               args.quiet)
+
+    def on_message(ns: int, topic: str, data: bytes) -> None:
+        if topic == topics.STATES[0]:
+            _, r, v = msgs.decode_states(data)[:3]
+            feed.offer(int(round(ns * 1e-9 / params.dt)), ns * 1e-9, r, v)
+    return feed, on_message

@@ -69,6 +69,8 @@ def register(sub) -> None:
     h.add_argument("--write-params", dest="write_params", default=None, metavar="FILE",
                    help="only write the run's ROS params file (with a fresh run id) and print "
                         "the commands that start each process by hand, e.g. on other machines")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(g)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -93,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from None
     layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    from swarm_monitor.live import live_from_args
+    live_address = live_from_args(args)  # before any child process starts
     if opts["out"]:
         common.check_bag_writable(opts["out"], "--out")
     if opts["trajectory"]:
@@ -118,6 +122,10 @@ def run(args: argparse.Namespace) -> int:
             monitor_args += ["--out", str(opts["out"])]
         if opts["trajectory"]:
             monitor_args += ["--trajectory", str(opts["trajectory"])]
+        if live_address is not None:
+            monitor_args += ["--live", live_address.spec(), "--live-rate", str(args.live_rate)]
+            common.log(f"live: Foxglove at {live_address.url}, page at "
+                       f"http://{live_address.host}:{live_address.port + 1}/", args.quiet)
         if opts["transient"] is not None:
             monitor_args += ["--transient", str(float(opts["transient"]))]
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])

@@ -28,6 +28,10 @@ def body(args: argparse.Namespace, ctx) -> int:
                        LOCKSTEP_IN,
                        PUBLISHED, LOCKSTEP, source=args.source, transient=args.transient,
                        **lean_node_options(ctx))
+    if args.live:
+        from .live import LiveFeed, parse_live
+        node.live_feed = LiveFeed(parse_live(args.live, allow_remote=True, check_free=False),
+                                  params, rate=args.live_rate).start()
     executor = make_executor(ctx)
     executor.add_node(node)
     watch = ParentWatch() if args.source == "network" else None
@@ -41,6 +45,8 @@ def body(args: argparse.Namespace, ctx) -> int:
         drain(node.out.values(), 1.0)
         if recorder is not None:
             recorder.finish()
+        if node.live_feed is not None:
+            node.live_feed.stop()
         _write_outputs(args, node, params, layout, settings, interrupted)
         executor.remove_node(node)
         node.destroy_node()
@@ -72,6 +78,9 @@ def main(argv=None) -> int:
     parser.add_argument("--transient", type=float, default=None)
     parser.add_argument("--pose-every", type=int, default=50)
     parser.add_argument("--source", choices=("network", "topics"), default="network")
+    parser.add_argument("--live", default=None, help="HOST:PORT to serve the run live on "
+                        "(checked by the parent: swarm run --live)")
+    parser.add_argument("--live-rate", dest="live_rate", type=float, default=30.0)
     return run_process("swarm_monitor", body, parser, argv)
 
 

@@ -57,6 +57,7 @@ class MonitorNode(Node):
                  transient: float | None = None, progress=None, **node_options):
         super().__init__("swarm_monitor", **node_options)
         self.params = params
+        self.live_feed = None  # a swarm_monitor.live.LiveFeed to watch the run (--live)
         self.run_id = run_id
         self.record_every = record_every
         self.cadence = Cadence(params.dt, record_every, pose_every)
@@ -131,6 +132,8 @@ class MonitorNode(Node):
             self._record_drop(step, t, active)
         for topic, stamp, payload in self.cadence.step_messages(self.live, step, r, v, frac, active)[2]:
             self._emit(topic, payload, stamp)
+        if self.live_feed is not None:
+            self.live_feed.offer(step, t, r, v, frac, self.live)
         if step % ACK_EVERY == 0 or step == self.params.n_steps:
             self._ack(step)
         if self._progress is not None:
@@ -173,6 +176,8 @@ class MonitorNode(Node):
             step = int(round(ns * 1e-9 / self.params.dt))
             if step % self.record_every == 0 and step // self.record_every == self.live.snapshots:
                 self.live.add_snapshot(step, r, v)
+                if self.live_feed is not None:
+                    self.live_feed.offer(step, step * self.params.dt, r, v, live=self.live)
         except Exception as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected /swarm/states: {exc}", throttle_duration_sec=5.0)

@@ -145,6 +145,7 @@ class BagPlayer:
     def __init__(self, node, bag: BagContents, opts: ReplayOptions):
         from rosgraph_msgs.msg import Clock
         self.node, self.bag, self.opts = node, bag, opts
+        self.on_message: Callable[[int, str, bytes], None] | None = None  # e.g. the live view
         self.messages = select_messages(bag, opts)
         replayed = {t for _, t, _ in self.messages} | (set(opts.topics) if opts.topics else set(bag.topics))
         self.publishers = {}
@@ -233,6 +234,8 @@ class BagPlayer:
                     res.clock_published += 1
                     last_clock = ns
                 self.publishers[topic].publish(data)
+                if self.on_message is not None:
+                    self.on_message(ns, topic, data)
                 self._sent(topic)
                 res.published[topic] += 1
                 if topic == CLOCK_TOPIC:
@@ -253,7 +256,8 @@ class BagPlayer:
 
 def play_bag(path: str, opts: ReplayOptions, node_name: str = "swarm_replay",
              progress: Callable[[int, int], None] | None = None,
-             args: Sequence[str] | None = None) -> ReplayResult:
+             args: Sequence[str] | None = None,
+             on_message: Callable[[int, str, bytes], None] | None = None) -> ReplayResult:
     """Scan ``path`` and replay it from a fresh rclpy context (Ctrl-C / SIGTERM stop it
     cleanly: the node is destroyed and the context shut down)."""
     import signal
@@ -278,6 +282,7 @@ def play_bag(path: str, opts: ReplayOptions, node_name: str = "swarm_replay",
     try:
         node = rclpy.create_node(node_name, context=context, start_parameter_services=False)
         player = BagPlayer(node, bag, opts)
+        player.on_message = on_message
         result = player.play(lambda: stop["flag"], progress)
         result.stopped = result.stopped or stop["flag"]
         return result

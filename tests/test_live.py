@@ -87,13 +87,15 @@ async def watch(url: str, deadline: float, want_scenes: int = 3):
     return channels, got
 
 
-def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd):
+@pytest.mark.parametrize("command", ["simulate", pytest.param("run", marks=pytest.mark.ros)])
+def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd, command):
+    """``swarm simulate --live`` and ``swarm run --live`` (the monitor process serves)."""
     port = free_port_pair()
     args = [f"--{k.replace('_', '-')}={v}" for k, v in FLAGS.items()]
-    proc = subprocess.Popen([*swarm_cmd, "simulate", *args, "--live", f"127.0.0.1:{port}", "-q"],
+    proc = subprocess.Popen([*swarm_cmd, command, *args, "--live", f"127.0.0.1:{port}", "-q"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        channels, got = asyncio.run(watch(f"ws://127.0.0.1:{port}", time.monotonic() + 120))
+        channels, got = asyncio.run(watch(f"ws://127.0.0.1:{port}", time.monotonic() + 180))
     finally:
         proc.terminate()
         _, err = proc.communicate(timeout=60)
@@ -150,8 +152,8 @@ def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd):
     assert proc.returncode is not None, err
 
 
-def _bad(swarm_cmd, *args):
-    proc = subprocess.run([*swarm_cmd, "simulate", "--n-agents", "5", "--t-end", "1", *args],
+def _bad(swarm_cmd, *args, command="simulate"):
+    proc = subprocess.run([*swarm_cmd, command, "--n-agents", "5", "--t-end", "1", *args],
                           capture_output=True, text=True, timeout=120)
     lines = [x for x in proc.stderr.splitlines() if x.strip()]
     return proc.returncode, lines
@@ -172,3 +174,11 @@ def test_live_port_in_use_exits_2(swarm_cmd):
         s.listen()
         code, lines = _bad(swarm_cmd, "--live", str(port))
     assert code == 2 and len(lines) == 1 and "in use" in lines[0], lines
+
+
+@pytest.mark.parametrize("command", ["run", "monitor"])
+def test_bad_live_fails_before_any_ros_start(swarm_cmd, command):
+    code, lines = _bad(swarm_cmd, "--live", "192.0.2.7:8765", command=command)
+    assert code == 2 and len(lines) == 1 and "not local" in lines[0], lines
+    code, lines = _bad(swarm_cmd, "--live", "localhost:notaport", command=command)
+    assert code == 2 and len(lines) == 1 and "malformed" in lines[0], lines
