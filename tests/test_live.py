@@ -182,3 +182,21 @@ def test_bad_live_fails_before_any_ros_start(swarm_cmd, command):
     assert code == 2 and len(lines) == 1 and "not local" in lines[0], lines
     code, lines = _bad(swarm_cmd, "--live", "localhost:notaport", command=command)
     assert code == 2 and len(lines) == 1 and "malformed" in lines[0], lines
+
+
+def test_the_layout_file_shows_only_what_the_server_streams():
+    """foxglove/swarmdelay-live.json: every panel reads a topic and field the server has."""
+    import re
+    from pathlib import Path
+    from swarm_monitor import live
+    layout = json.loads((Path(__file__).resolve().parents[1] / "foxglove" / "swarmdelay-live.json").read_text())
+    text = json.dumps(layout["configById"])
+    fields = {live.COM: set(live.COM_SCHEMA["properties"]),
+              live.POINCARE: set(live.POINCARE_SCHEMA["properties"]),
+              live.PARAMS: set(), live.SCENE: set(), live.AGENTS: set(live.AGENTS_SCHEMA["properties"])}
+    refs = re.findall(r'"(/live/[a-z]+)(?:\\.([a-z_]+))?"', text)
+    assert refs
+    for topic, field in refs:
+        assert topic in fields, topic
+        assert not field or field in fields[topic], (topic, field)
+    assert set(layout["configById"]) == set(re.findall(r'"([A-Za-z0-9]+![a-z]+)"', json.dumps(layout["layout"])))
