@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     if opts["out"]:
         common.check_bag_writable(opts["out"], "--out")
     from swarm_monitor.live import LiveFeed, live_from_args
-    live_address = live_from_args(args)
+    live_address = live_from_args(args, params, every_step=False)
     if opts["domain_id"] is not None:
         os.environ["ROS_DOMAIN_ID"] = str(int(opts["domain_id"]))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"topic(s) {', '.join(unknown)} not in the bag; it has "
                           f"{', '.join(sorted(recorded))}")
     from swarm_monitor.live import live_from_args
-    live_address = live_from_args(args)
+    live_address = live_from_args(args, every_step=False)
     feed, on_message = (None, None) if live_address is None else _live(live_address, args)
     from swarmdelay.progress import CountProgress
     progress = CountProgress("replay", "message", enabled=not args.quiet)
@@ -85,8 +85,7 @@ def _live(address, args):
     if params is None:
         raise DataError(f"bag {args.bag!r} holds no swarm_params metadata: --live needs them")
     feed = LiveFeed(address, params, rate=args.live_rate).start()
-    common.log(f"live: Foxglove at {address.url}, page at http://{address.host}:{address.port + 1}/",
-               args.quiet)
+    common.log(address.describe(), args.quiet)
 
     def on_message(ns: int, topic: str, data: bytes) -> None:
         if topic == topics.STATES[0]:

@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(str(exc)) from None
     layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
     from swarm_monitor.live import live_from_args
-    live_address = live_from_args(args)  # before any child process starts
+    live_address = live_from_args(args, params)  # before any child process starts
     if opts["out"]:
         common.check_bag_writable(opts["out"], "--out")
     if opts["trajectory"]:
@@ -124,8 +124,9 @@ def run(args: argparse.Namespace) -> int:
             monitor_args += ["--trajectory", str(opts["trajectory"])]
         if live_address is not None:
             monitor_args += ["--live", live_address.spec(), "--live-rate", str(args.live_rate)]
-            common.log(f"live: Foxglove at {live_address.url}, page at "
-                       f"http://{live_address.host}:{live_address.port + 1}/", args.quiet)
+            if args.live_links:
+                monitor_args += ["--live-links"]
+            common.log(live_address.describe(), args.quiet)
         if opts["transient"] is not None:
             monitor_args += ["--transient", str(float(opts["transient"]))]
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])

@@ -64,9 +64,9 @@ def _start_live(address, params, args, save_every):
     """Start the live server; returns (feed, the simulator observer without a bag)."""
     from swarm_monitor.live import LiveFeed
     from swarmdelay.analysis.live import LiveAnalysis
-    feed = LiveFeed(address, params, rate=args.live_rate).start()
-    common.log(f"live: Foxglove at {address.url}, page at http://{address.host}:{address.port + 1}/",
-               args.quiet)
+    feed = LiveFeed(address, params, rate=args.live_rate,
+                    links=getattr(args, "live_links", False)).start()
+    common.log(address.describe(), args.quiet)
     live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, save_every)
 
     def observer(step, r, v, frac):
@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     if opts["bag"]:
         common.check_bag_writable(opts["bag"], "--bag")
     from swarm_monitor.live import live_from_args
-    live_address = live_from_args(args)  # a bad --live fails here, before any work
+    live_address = live_from_args(args, params)  # a bad --live fails here, before any work
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory

@@ -31,7 +31,7 @@ def body(args: argparse.Namespace, ctx) -> int:
     if args.live:
         from .live import LiveFeed, parse_live
         node.live_feed = LiveFeed(parse_live(args.live, allow_remote=True, check_free=False),
-                                  params, rate=args.live_rate).start()
+                                  params, rate=args.live_rate, links=args.live_links).start()
     executor = make_executor(ctx)
     executor.add_node(node)
     watch = ParentWatch() if args.source == "network" else None
@@ -81,6 +81,7 @@ def main(argv=None) -> int:
     parser.add_argument("--live", default=None, help="HOST:PORT to serve the run live on "
                         "(checked by the parent: swarm run --live)")
     parser.add_argument("--live-rate", dest="live_rate", type=float, default=30.0)
+    parser.add_argument("--live-links", dest="live_links", action="store_true")
     return run_process("swarm_monitor", body, parser, argv)
 
 

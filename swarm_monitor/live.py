@@ -13,7 +13,10 @@ Channels (frame ``world``, times in simulated seconds inside the messages, log t
 ``/live/scene``     foxglove.SceneUpdate: entity ``agents`` (one sphere per agent, blue
                     when it turns counter-clockwise about the CoM, orange when clockwise),
                     ``com`` (a sphere and its trail as a line strip), ``range`` (a circle of
-                    radius eps around agent ``range_agent``)
+                    radius eps around agent ``range_agent``), with ``links`` also ``links``:
+                    a line between i and j when i receives j undelayed or j receives i
+                    undelayed, |r_i(t) - r_j(t - tau)| <= eps (the sharp rule; drawn from
+                    step tau/dt on, for at most MAX_LINK_AGENTS agents)
 ``/live/com``       JSON: t, step, x, y, vx, vy, speed, delayed_fraction, state, dynamics
 ``/live/poincare``  JSON: t, vx, vy of each located crossing (sent as soon as located)
 ``/live/params``    JSON: the run's SwarmParams (re-sent every second for late viewers)
@@ -28,7 +31,6 @@ import socket
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -38,6 +40,7 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 DEFAULT_RATE = 30.0
 TRAIL = 300          # CoM trail length (frames)
+MAX_LINK_AGENTS = 50  # --live-links only for small swarms (O(N^2) lines)
 CIRCLE_POINTS = 64
 SCENE, COM, POINCARE, PARAMS = "/live/scene", "/live/com", "/live/poincare", "/live/params"
 AGENTS = "/live/agents"
@@ -74,6 +77,10 @@ class LiveAddress:
 
     def spec(self) -> str:
         return f"{self.host}:{self.port}"
+
+    def describe(self) -> str:
+        """The line a command logs when it starts serving."""
+        return f"live: Foxglove at {self.url}, page at http://{self.host}:{self.port + 1}/"
 
 
 def _is_local(host: str) -> bool:
@@ -138,12 +145,18 @@ class LiveFeed:
     rate : at most this many scenes per wall second
     range_agent : the agent around which the range eps is drawn
     serve_page : also serve the built-in page on ``port + 1``
+    links : draw the undelayed links (keeps the last tau/dt + 1 positions: one copy per step)
     """
 
     def __init__(self, address: LiveAddress, params, rate: float = DEFAULT_RATE,
-                 range_agent: int = 0, serve_page: bool = True):
+                 range_agent: int = 0, serve_page: bool = True, links: bool = False):
         if rate <= 0:
             raise ConfigError(f"--live-rate {rate!r}: must be > 0")
+        if links and params.n_agents > MAX_LINK_AGENTS:
+            raise ConfigError(f"--live-links with n_agents={params.n_agents}: only for "
+                              f"n_agents <= {MAX_LINK_AGENTS}")
+        self._lag = int(round(params.tau / params.dt)) if links else 0
+        self._hist = np.empty((self._lag + 1, params.n_agents, 2)) if links else None
         self.address = address
         self.params = params
         self.min_interval = 1.0 / float(rate)
@@ -172,14 +185,19 @@ class LiveFeed:
                 self._crossings.append((live.crossing_times[i], live.crossing_points[i]))
             self._n_crossings = len(live.crossing_times)
             self._wake.set()
+        if self._hist is not None:
+            self._hist[step % (self._lag + 1)] = positions
         now = time.monotonic()
         if now - self._last < self.min_interval:
             return
         self._last = now
         status = getattr(live, "last_status", None) or {}
+        delayed = (self._hist[(step - self._lag) % (self._lag + 1)].copy()
+                   if self._hist is not None and step >= self._lag else None)
         self._frames.append((int(step), float(t), np.array(positions, dtype=float),
                              np.array(velocities, dtype=float), float(delayed_fraction),
-                             str(status.get("state", "")), str(status.get("dynamics", ""))))
+                             str(status.get("state", "")), str(status.get("dynamics", "")),
+                             delayed))
         self.frames_offered += 1
         self._wake.set()
 
@@ -248,7 +266,7 @@ class LiveFeed:
             self.error = f"{type(exc).__name__}: {exc}"
 
     def _send(self, frame, trail) -> None:
-        step, t, r, v, frac, state, dynamics = frame
+        step, t, r, v, frac, state, dynamics, delayed = frame
         com, comv = r.mean(axis=0), v.mean(axis=0)
         trail.append(com)
         self._com.log({"t": t, "step": step, "x": float(com[0]), "y": float(com[1]),
@@ -259,7 +277,7 @@ class LiveFeed:
                           "sense": rotation_sense(r, v).tolist(), "com": com.tolist(),
                           "trail": np.array(trail)[-100:].tolist(), "state": state})
         self._scene.log(scene_update(t, step, r, v, com, np.array(trail), self.params.eps,
-                                     self.range_agent, state))
+                                     self.range_agent, state, delayed))
         self.frames_sent += 1
 
 
@@ -270,8 +288,18 @@ def rotation_sense(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
     return np.where(cross >= 0.0, 1, -1)
 
 
+def undelayed_pairs(r: np.ndarray, delayed: np.ndarray, eps: float) -> np.ndarray:
+    """(M, 2) pairs i < j where i receives j undelayed or j receives i undelayed:
+    |r_i(t) - r_j(t - tau)| <= eps (``delayed`` = positions at t - tau)."""
+    d = np.hypot(r[:, None, 0] - delayed[None, :, 0], r[:, None, 1] - delayed[None, :, 1])
+    near = d <= eps
+    both = (near | near.T) & ~np.eye(len(r), dtype=bool)
+    return np.argwhere(np.triu(both, 1))
+
+
 def scene_update(t: float, step: int, r: np.ndarray, v: np.ndarray, com: np.ndarray,
-                 trail: np.ndarray, eps: float, range_agent: int, state: str):
+                 trail: np.ndarray, eps: float, range_agent: int, state: str,
+                 delayed: np.ndarray | None = None):
     """The foxglove SceneUpdate of one frame (see the module doc)."""
     from foxglove.messages import (Color, LinePrimitive, LinePrimitiveLineType, Point3,
                                    Pose, Quaternion, SceneEntity, SceneUpdate,
@@ -308,7 +336,14 @@ def scene_update(t: float, step: int, r: np.ndarray, v: np.ndarray, com: np.ndar
     range_entity = SceneEntity(timestamp=stamp, frame_id="world", id="range", lines=[
         LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=1.5, scale_invariant=True,
                       color=Color(r=0.3, g=0.9, b=0.4, a=1.0), points=ring)])
-    return SceneUpdate(entities=[agents, com_entity, range_entity])
+    entities = [agents, com_entity, range_entity]
+    if delayed is not None:
+        pts = [Point3(x=float(r[k, 0]), y=float(r[k, 1]), z=0.0)
+               for pair in undelayed_pairs(r, delayed, eps).tolist() for k in pair]
+        entities.append(SceneEntity(timestamp=stamp, frame_id="world", id="links", lines=[
+            LinePrimitive(type=LinePrimitiveLineType.LineList, thickness=1.0, scale_invariant=True,
+                          color=Color(r=0.7, g=0.7, b=0.7, a=0.6), points=pts)] if pts else []))
+    return SceneUpdate(entities=entities)
 
 
 def add_live_flags(group) -> None:
@@ -321,16 +356,28 @@ def add_live_flags(group) -> None:
                        help="allow --live on a host that is not local (other machines can watch)")
     group.add_argument("--live-rate", dest="live_rate", type=float, default=DEFAULT_RATE,
                        metavar="HZ", help=f"at most HZ scenes per wall second (default {DEFAULT_RATE:g})")
+    group.add_argument("--live-links", dest="live_links", action="store_true",
+                       help=f"also draw the undelayed links as lines (n_agents <= {MAX_LINK_AGENTS})")
 
 
-def live_from_args(args) -> LiveAddress | None:
-    """The checked address of ``--live`` (ConfigError before any work), or None."""
+def live_from_args(args, params=None, every_step: bool = True) -> LiveAddress | None:
+    """The checked address of ``--live`` (ConfigError before any work), or None.
+
+    ``params``: the run's, to check ``--live-links`` against n_agents; ``every_step``:
+    whether the command sees every step (the links need the positions tau ago)."""
     if getattr(args, "live", None) is None:
         return None
     if not args.live_rate > 0:
         raise ConfigError(f"--live-rate {args.live_rate!r}: must be > 0")
+    if getattr(args, "live_links", False):
+        if not every_step:
+            raise ConfigError("--live-links: only with swarm simulate and swarm run "
+                              "(the links need every step)")
+        if params is not None and params.n_agents > MAX_LINK_AGENTS:
+            raise ConfigError(f"--live-links with n_agents={params.n_agents}: only for "
+                              f"n_agents <= {MAX_LINK_AGENTS}")
     return parse_live(args.live, args.live_allow_remote)
 
 
-__all__ = ["LiveAddress", "LiveFeed", "parse_live", "port_free", "scene_update",
+__all__ = ["LiveAddress", "LiveFeed", "parse_live", "port_free", "scene_update", "undelayed_pairs",
            "rotation_sense", "add_live_flags", "live_from_args"]

@@ -9,10 +9,10 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
+import math
 import socket
 import struct
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -54,8 +54,9 @@ def proto_class(schema_b64: str, name: str):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
 
 
-async def watch(url: str, deadline: float, want_scenes: int = 3):
-    """Connect (retrying until ``deadline``), subscribe to every channel, collect messages."""
+async def watch(url: str, deadline: float, min_step: int = 250):
+    """Connect (retrying until ``deadline``), subscribe to every channel, collect messages
+    until the params and a scene sent after a /live/com of step >= ``min_step`` are in."""
     while True:
         try:
             ws = await websockets.connect(url, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"],
@@ -76,7 +77,8 @@ async def watch(url: str, deadline: float, want_scenes: int = 3):
         subs = {i + 1: cid for i, cid in enumerate(channels)}
         await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
             {"id": sid, "channelId": cid} for sid, cid in subs.items()]}))
-        while len(got.get("/live/scene", [])) < want_scenes or "/live/params" not in got:
+        late_scenes = 0
+        while late_scenes < 1 or "/live/params" not in got:
             frame = await asyncio.wait_for(ws.recv(), deadline - time.monotonic())
             if isinstance(frame, str):
                 continue
@@ -84,6 +86,9 @@ async def watch(url: str, deadline: float, want_scenes: int = 3):
             assert op == 1
             ch = channels[subs[sid]]
             got.setdefault(ch["topic"], []).append((log_time, bytes(frame[13:])))
+            if ch["topic"] == "/live/scene" and any(
+                    json.loads(p)["step"] >= min_step for _, p in got.get("/live/com", [])):
+                late_scenes += 1
     return channels, got
 
 
@@ -92,7 +97,8 @@ def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd, command):
     """``swarm simulate --live`` and ``swarm run --live`` (the monitor process serves)."""
     port = free_port_pair()
     args = [f"--{k.replace('_', '-')}={v}" for k, v in FLAGS.items()]
-    proc = subprocess.Popen([*swarm_cmd, command, *args, "--live", f"127.0.0.1:{port}", "-q"],
+    proc = subprocess.Popen([*swarm_cmd, command, *args, "--live", f"127.0.0.1:{port}",
+                             "--live-links", "-q"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         channels, got = asyncio.run(watch(f"ws://127.0.0.1:{port}", time.monotonic() + 180))
@@ -115,15 +121,17 @@ def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd, command):
     assert params["seed"] == expected.seed and params["dt"] == expected.dt
 
     scene_cls = proto_class(scene_ch["schema"], "foxglove.SceneUpdate")
+    lag = round(expected.tau / expected.dt)
     steps = []
     for _, payload in got["/live/scene"]:
         scene = scene_cls.FromString(payload)
         ents = {e.id: e for e in scene.entities}
-        assert set(ents) == {"agents", "com", "range"}
         meta = {kv.key: kv.value for kv in ents["agents"].metadata}
         step = int(meta["step"])
         steps.append(step)
-        if step == 0:
+        assert set(ents) == ({"agents", "com", "range", "links"} if step >= lag
+                             else {"agents", "com", "range"})
+        if step < lag:
             continue
         assert ents["agents"].frame_id == "world"
         stamp = ents["agents"].timestamp
@@ -132,9 +140,18 @@ def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd, command):
         ring = np.array([[p.x, p.y] for p in ents["range"].lines[0].points])
         com = ents["com"].spheres[0].pose.position
         # the run's state at that step, from a second run of the simulator in this process
-        ref = Simulator(expected).run(n_steps=step, save_every=step)
+        ref = Simulator(expected).run(n_steps=step, save_every=1)
         assert ref.t[-1] == pytest.approx(step * expected.dt)
         r, v = ref.positions[-1], ref.velocities[-1]
+        past = ref.positions[step - lag]  # r(t - tau)
+        # the undelayed links: i receives j undelayed when |r_i(t) - r_j(t - tau)| <= eps
+        want = {(i, j) for i in range(len(r)) for j in range(i + 1, len(r))
+                if math.hypot(*(r[i] - past[j])) <= expected.eps
+                or math.hypot(*(r[j] - past[i])) <= expected.eps}
+        pts = [(p.x, p.y) for line in ents["links"].lines for p in line.points]
+        index = {tuple(xy): k for k, xy in enumerate(r.tolist())}
+        drawn = {tuple(sorted((index[pts[m]], index[pts[m + 1]]))) for m in range(0, len(pts), 2)}
+        assert len(pts) == 2 * len(drawn) and drawn == want and want
         assert xy.shape == (expected.n_agents, 2)
         assert np.array_equal(xy, r)
         assert (com.x, com.y) == pytest.approx(tuple(r.mean(axis=0)), abs=1e-12)
@@ -144,7 +161,7 @@ def test_a_foxglove_client_sees_the_run_as_it_is(tmp_path, swarm_cmd, command):
         colours = np.array([s.color.b > s.color.r for s in ents["agents"].spheres])  # blue = ccw
         assert np.array_equal(colours, ccw)
         break  # one scene checked in full
-    assert any(s > 0 for s in steps)
+    assert any(s >= lag for s in steps)
     coms = [json.loads(p) for _, p in got["/live/com"]]
     assert all(set(c) <= set(com_props) for c in coms)
     ts = [c["t"] for c in coms]
