@@ -30,7 +30,7 @@ def register(sub) -> None:
     common.add_config_argument(p)
     common.add_param_flags(p)
     g = p.add_argument_group("run options (also accepted as keys of the config file)")
-    g.add_argument("--out", default=None, metavar="RUN.mcap", help="record the run as a rosbag2 MCAP")
+    g.add_argument("--out", default=None, metavar="RUN.mcap|RUN/", help="record the run as a rosbag2 MCAP file, or as a bag directory RUN/ (metadata.yaml + RUN_0.mcap, as ros2 bag record -s mcap)")
     g.add_argument("--trajectory", default=None, metavar="TRAJ.npz",
                    help="also save the trajectory in the layout of 'swarm simulate --out'")
     g.add_argument("--agents-per-node", dest="agents_per_node", type=int, default=None, metavar="G",
@@ -69,6 +69,8 @@ def register(sub) -> None:
     h.add_argument("--write-params", dest="write_params", default=None, metavar="FILE",
                    help="only write the run's ROS params file (with a fresh run id) and print "
                         "the commands that start each process by hand, e.g. on other machines")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(g)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -93,9 +95,12 @@ def run(args: argparse.Namespace) -> int:
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from None
     layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
-    for key in ("out", "trajectory"):
-        if opts[key]:
-            common.check_writable(opts[key], f"--{key}")
+    from swarm_monitor.live import live_from_args
+    live_address = live_from_args(args, params)  # before any child process starts
+    if opts["out"]:
+        common.check_bag_writable(opts["out"], "--out")
+    if opts["trajectory"]:
+        common.check_writable(opts["trajectory"], "--trajectory")
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)
@@ -117,6 +122,11 @@ def run(args: argparse.Namespace) -> int:
             monitor_args += ["--out", str(opts["out"])]
         if opts["trajectory"]:
             monitor_args += ["--trajectory", str(opts["trajectory"])]
+        if live_address is not None:
+            monitor_args += ["--live", live_address.spec(), "--live-rate", str(args.live_rate)]
+            if args.live_links:
+                monitor_args += ["--live-links"]
+            common.log(live_address.describe(), args.quiet)
         if opts["transient"] is not None:
             monitor_args += ["--transient", str(float(opts["transient"]))]
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])

@@ -23,13 +23,15 @@ def register(sub) -> None:
     g = p.add_argument_group("run options")
     g.add_argument("--out", default=None, metavar="TRAJ.npz",
                    help="save t, positions, velocities (and the CoM series) to this .npz")
-    g.add_argument("--bag", default=None, metavar="RUN.mcap",
+    g.add_argument("--bag", default=None, metavar="RUN.mcap|RUN/",
                    help="record the run as a ROS 2 bag (MCAP) with the emulation's topics, "
                         "the swarm every --save-every steps")
     g.add_argument("--save-every", dest="save_every", type=int, default=None, metavar="K",
                    help="keep every K-th step of the agent states (default 10)")
     g.add_argument("--transient", type=float, default=None, metavar="T",
                    help="time units discarded before classifying (default: half the run)")
+    from swarm_monitor.live import add_live_flags
+    add_live_flags(g)
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -66,6 +68,22 @@ def human_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _start_live(address, params, args, save_every):
+    """Start the live server; returns (feed, the simulator observer without a bag)."""
+    from swarm_monitor.live import LiveFeed
+    from swarmdelay.analysis.live import LiveAnalysis
+    feed = LiveFeed(address, params, rate=args.live_rate,
+                    links=getattr(args, "live_links", False)).start()
+    common.log(address.describe(), args.quiet)
+    live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, save_every)
+
+    def observer(step, r, v, frac):
+        live.add_state(step, r, v, frac)
+        live.due_status(step * params.dt)
+        feed.offer(step, step * params.dt, r, v, frac, live)
+    return feed, observer
+
+
 def _f(x) -> str:
     return "-" if x is None else f"{x:.4f}"
 
@@ -79,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
     if opts["out"]:
         common.check_writable(opts["out"], "--out")
     if opts["bag"]:
-        common.check_writable(opts["bag"], "--bag")
+        common.check_bag_writable(opts["bag"], "--bag")
+    from swarm_monitor.live import live_from_args
+    live_address = live_from_args(args, params)  # a bad --live fails here, before any work
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory
@@ -92,11 +112,17 @@ def run(args: argparse.Namespace) -> int:
         from swarmdelay.recording.recorder import SwarmRecorder, record_simulation
         recorder = SwarmRecorder(opts["bag"], params, {"source": "swarm simulate",
                                  "layout": "in-process simulator", "record_every": save_every})
+    feed = observer = None
+    if live_address is not None:
+        feed, observer = _start_live(live_address, params, args, save_every)
     try:
         if recorder is None:
-            result = sim.run(save_every=save_every, progress=progress)
+            result = sim.run(save_every=save_every, progress=progress,
+                             **({"observer": observer} if observer else {}))
         else:
-            result = record_simulation(sim, recorder, save_every=save_every, progress=progress)
+            result = record_simulation(sim, recorder, save_every=save_every, progress=progress,
+                                       observer=feed and (lambda s, r, v, f, live: feed.offer(
+                                           s, s * params.dt, r, v, f, live)))
         if opts["out"]:
             save_trajectory(opts["out"], result)
         try:
@@ -108,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if recorder is not None:
             recorder.finish()
+        if feed is not None:
+            feed.stop()
     summary = {"command": "simulate", "success": result.success, "message": result.message,
                **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),

@@ -125,7 +125,8 @@ class SwarmRecorder:
 
 def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int = 1,
                       n_steps: int | None = None, progress: ProgressFn | None = None,
-                      progress_every: int = 1000, pose_every: int = POSE_EVERY) -> Trajectory:
+                      progress_every: int = 1000, pose_every: int = POSE_EVERY,
+                      observer=None) -> Trajectory:
     """Run ``sim`` like :meth:`Simulator.run`, recording every step as the monitor node does.
 
     Each step is handed, once its delayed fraction is known (after the next step), to the
@@ -135,7 +136,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     (:meth:`SwarmRecorder.status`).
 
     The returned arrays equal those of ``Simulator.run`` with the same arguments (a test
-    checks this); ``result.extra["live"]`` is the LiveAnalysis.
+    checks this); ``result.extra["live"]`` is the LiveAnalysis. ``observer(step, r, v,
+    frac, live)``, if given, is called after each step is recorded (the live view).
     """
     from ..analysis.live import LiveAnalysis
     p = sim.params
@@ -153,6 +155,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
         if step < len(sim.network_log):  # under a network model, as the monitor records it
             t = step * p.dt
             recorder.write(topics.NETWORK[0], t, msgs.encode_network(t, frac, *sim.network_log[step]))
+        if observer is not None:
+            observer(step, r, v, frac, live)
 
     result = sim.run(n_steps=n_steps, save_every=save_every, progress=progress,
                      progress_every=progress_every, observer=emit)
