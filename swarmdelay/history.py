@@ -109,3 +109,17 @@ class DelayBuffer:
     @property
     def nbytes(self) -> int:
         return self._pos.nbytes + self._vel.nbytes
+
+    # ---- the whole delay-equation state (for Lyapunov exponents) ------------------
+    def segment(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the stored positions and velocities, (m + 1, N, 2) each, in time
+        order (grid indices ``newest - m ... newest``): the state of the delay equation."""
+        order = [(self.newest - self.m + j) % self._len for j in range(self._len)]
+        return self._pos[order].copy(), self._vel[order].copy()
+
+    def load_segment(self, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Overwrite the stored states with ``positions``, ``velocities`` (m + 1, N, 2),
+        in time order as :meth:`segment` returns them (the grid indices stay)."""
+        order = [(self.newest - self.m + j) % self._len for j in range(self._len)]
+        self._pos[order] = positions
+        self._vel[order] = velocities

@@ -1,0 +1,406 @@
+"""Largest Lyapunov exponents of delay equations, over the whole state segment.
+
+The state of a delay equation at grid time ``t_n`` is the segment it remembers: every
+stored grid state on ``[t_n - tau, t_n]`` (for the swarm: positions of all agents at the
+m + 1 grid points, plus velocities where the integrator reads them). The exponents are
+computed by Benettin's method with finite-difference clones (as jitcdde_lyap takes its
+tangent vectors over the whole history, here each perturbed copy carries its own delay
+buffer):
+
+1. ``q`` clones start at ``x + d0 Q[:, i]`` where ``x`` is the base segment and ``Q``
+   (dim x q) has orthonormal columns (seeded random start);
+2. base and clones are advanced ``interval_steps`` steps with the *same* stepper the
+   simulator uses (so the exponents are those of the integrated map, sharp H included);
+3. ``Y = (clone segments - x) / d0`` is QR-factorised; ``log |R_ii| / T`` is the local
+   exponent i of that interval, and the clones are reset to ``x + d0 Q_new[:, i]``.
+
+The norm is the rms over the m + 1 stored samples of the Euclidean norm of one sample
+(all agents), so ``d0`` is a typical displacement of the whole swarm at one instant.
+
+Sharp H (our choice among the issue's three): finite differences with a stated ``d0``
+and a check that the answer does not depend on it. With a fixed step the integrated map
+switches a pair between branches only at stage times; a clone that switches at another
+step than the base sees a jump of order ``dt^2 (a/N) |r_j(t) - r_j(t - tau)|``, far
+larger than ``d0``, at a rate proportional to ``d0``. The estimate therefore depends on
+``d0`` where such events matter; :func:`perturbation_scan` measures that dependence.
+For smooth H (finite k) the map is differentiable and ``d0`` only needs to sit between
+rounding (~1e-12 relative) and nonlinearity.
+
+Statistics: the local exponents of the counted intervals (after ``align_intervals``
+discarded while the clone directions align) are cut into ``blocks`` consecutive blocks;
+the exponent is the mean, its standard error the standard deviation of the block means
+over sqrt(blocks). ``running`` is the cumulative mean after each interval, to see the
+convergence instead of trusting one number.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+from .errors import ParameterError
+from .integrators import TABLEAUX
+from .params import SwarmParams
+
+#: Fewest counted renormalisation intervals accepted (blocks need several each).
+MIN_INTERVALS = 20
+#: Default number of blocks for the standard error.
+DEFAULT_BLOCKS = 10
+
+
+class DelaySystem(Protocol):
+    """What the Benettin loop needs from a delay equation."""
+
+    dt: float
+
+    def step(self) -> None: ...
+
+    def segment(self) -> np.ndarray:
+        """The state on [t - tau, t] as one flat vector (a copy)."""
+
+    def load_segment(self, x: np.ndarray) -> None: ...
+
+    def clone(self) -> "DelaySystem": ...
+
+    @property
+    def samples(self) -> int:
+        """Number of grid samples in the segment (m + 1), for the rms norm."""
+
+
+# ---- the swarm -------------------------------------------------------------------------
+class SwarmSystem:
+    """The full swarm as a :class:`DelaySystem`: a :class:`~swarmdelay.simulator.Simulator`.
+
+    The segment holds the positions at the m + 1 stored grid points and the velocities
+    the integrator reads: all m + 1 for rk4 (its half-step delays are Hermite
+    interpolated from positions and velocities), the current one only for heun and euler.
+    """
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.params: SwarmParams = sim.params
+        self.dt = self.params.dt
+        self._all_vel = any(c not in (0.0, 1.0) for c in TABLEAUX[self.params.integrator].c)
+
+    @property
+    def samples(self) -> int:
+        return self.params.delay_steps + 1
+
+    @staticmethod
+    def dimension(params: SwarmParams) -> int:
+        """Length of the segment vector for ``params``."""
+        m1, n = params.delay_steps + 1, params.n_agents
+        all_vel = any(c not in (0.0, 1.0) for c in TABLEAUX[params.integrator].c)
+        return 2 * n * (m1 + (m1 if all_vel else 1))
+
+    def step(self) -> None:
+        self.sim.step()
+
+    def segment(self) -> np.ndarray:
+        pos, vel = self.sim.network.history.segment()
+        v = vel if self._all_vel else vel[-1:]
+        return np.concatenate([pos.ravel(), v.ravel()])
+
+    def load_segment(self, x: np.ndarray) -> None:
+        hist = self.sim.network.history
+        pos, vel = hist.segment()
+        npos = pos.size
+        pos = x[:npos].reshape(pos.shape)
+        if self._all_vel:
+            vel = x[npos:].reshape(vel.shape)
+        else:
+            vel[-1] = x[npos:].reshape(vel.shape[1:])
+        hist.load_segment(pos, vel)
+        self.sim.agents.r = pos[-1].copy()
+        self.sim.agents.v = vel[-1].copy()
+
+    def clone(self) -> "SwarmSystem":
+        from .simulator import Simulator
+        other = Simulator(self.params, self.sim.initial)
+        hist = other.network.history
+        hist.newest = self.sim.network.history.newest
+        other.agents.n = self.sim.agents.n
+        out = SwarmSystem(other)
+        out.load_segment(self.segment())
+        return out
+
+
+# ---- Mackey-Glass, the standard chaotic delay equation ---------------------------------
+class MackeyGlass:
+    """``x' = beta x(t - tau) / (1 + x(t - tau)^n) - gamma x`` on a fixed grid.
+
+    Integrated with the same tableaux as the swarm (heun: delays on the grid; rk4:
+    half-step delays by cubic Hermite interpolation of the stored x and x'). The
+    segment is x at the m + 1 grid points (and x' there for rk4).
+    """
+
+    def __init__(self, beta: float = 0.2, gamma: float = 0.1, n: float = 10.0,
+                 tau: float = 17.0, dt: float = 0.05, x0: float = 0.5,
+                 integrator: str = "heun"):
+        self.beta, self.gamma, self.n, self.tau, self.dt = beta, gamma, n, tau, dt
+        self.m = int(round(tau / dt))
+        if self.m < 1 or abs(self.m * dt - tau) > 1e-9 * tau:
+            raise ParameterError("tau", tau, f"must be a whole number (>= 1) of steps dt={dt:g}")
+        self.tableau = TABLEAUX[integrator]
+        self.integrator = integrator
+        self._all_d = any(c not in (0.0, 1.0) for c in self.tableau.c)
+        self.x = np.full(self.m + 1, float(x0))     # x at grid n - m .. n (time order)
+        self.xd = np.zeros(self.m + 1)              # x' there (constant past: 0)
+
+    @property
+    def samples(self) -> int:
+        return self.m + 1
+
+    def _f(self, x: float, xt: float) -> float:
+        return self.beta * xt / (1.0 + xt ** self.n) - self.gamma * x
+
+    def _delayed(self, c: float) -> float:
+        # x at (t_n + c dt) - tau: grid n - m is x[0], n + 1 - m is x[1]
+        if c == 0.0:
+            return self.x[0]
+        if c == 1.0:
+            return self.x[1]
+        h = self.dt
+        return 0.5 * self.x[0] + 0.125 * h * self.xd[0] + 0.5 * self.x[1] - 0.125 * h * self.xd[1]
+
+    def step(self) -> None:
+        tab, h = self.tableau, self.dt
+        x = self.x[-1]
+        ks: list[float] = []
+        for s in range(tab.stages):
+            xs = x + h * sum(a * k for a, k in zip(tab.a[s], ks))
+            ks.append(self._f(xs, self._delayed(tab.c[s])))
+        xn = x + h * sum(b * k for b, k in zip(tab.b, ks))
+        self.x[:-1] = self.x[1:]
+        self.x[-1] = xn
+        self.xd[:-1] = self.xd[1:]
+        self.xd[-1] = self._f(xn, self.x[1])
+
+    def segment(self) -> np.ndarray:
+        return np.concatenate([self.x, self.xd]) if self._all_d else self.x.copy()
+
+    def load_segment(self, x: np.ndarray) -> None:
+        k = self.m + 1
+        self.x = np.array(x[:k], dtype=float)
+        if self._all_d:  # heun never reads the past x'; only rk4 carries it in the state
+            self.xd = np.array(x[k:], dtype=float)
+
+    def clone(self) -> "MackeyGlass":
+        other = MackeyGlass(self.beta, self.gamma, self.n, self.tau, self.dt, 0.0, self.integrator)
+        other.x, other.xd = self.x.copy(), self.xd.copy()
+        return other
+
+
+# ---- the result and the loop -----------------------------------------------------------
+@dataclass
+class LyapunovResult:
+    """Exponents of a delay system (per time unit), largest first.
+
+    Attributes
+    ----------
+    exponents : (q,) mean local exponents over the counted intervals
+    stderr : (q,) standard error from ``blocks`` block means
+    local : (K, q) local exponent of every counted interval
+    times : (K,) end time of each counted interval
+    running : (K, q) cumulative mean after each counted interval (convergence)
+    block_means : (blocks, q)
+    """
+
+    exponents: np.ndarray
+    stderr: np.ndarray
+    local: np.ndarray
+    times: np.ndarray
+    running: np.ndarray
+    block_means: np.ndarray
+    perturbation: float
+    interval: float
+    dimension: int
+    aligned_from: float
+    wall_time: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self, running_every: int = 1) -> dict[str, Any]:
+        idx = np.arange(0, len(self.times), max(1, running_every))
+        return {"exponents": self.exponents.tolist(), "stderr": self.stderr.tolist(),
+                "perturbation": self.perturbation, "interval": self.interval,
+                "state_dimension": self.dimension, "counted_from": self.aligned_from,
+                "counted_intervals": int(len(self.times)), "blocks": int(len(self.block_means)),
+                "block_means": self.block_means.tolist(),
+                "running": {"t": self.times[idx].tolist(), "exponents": self.running[idx].tolist()},
+                "wall_time_s": self.wall_time, **self.info}
+
+
+def check_request(n_exponents: int, dimension: int, d0: float, n_intervals: int,
+                  blocks: int = DEFAULT_BLOCKS) -> None:
+    """ParameterError (before any work) for a request the method cannot serve."""
+    if isinstance(n_exponents, bool) or not isinstance(n_exponents, (int, np.integer)) or n_exponents < 1:
+        raise ParameterError("n_exponents", n_exponents, "must be an integer >= 1")
+    if n_exponents > dimension:
+        raise ParameterError("n_exponents", n_exponents,
+                             f"must not exceed the state dimension {dimension} "
+                             "(the whole delay segment)")
+    if not (isinstance(d0, (int, float)) and math.isfinite(d0) and d0 > 0):
+        raise ParameterError("perturbation", d0, "must be a finite number > 0")
+    if isinstance(blocks, bool) or not isinstance(blocks, (int, np.integer)) or blocks < 2:
+        raise ParameterError("blocks", blocks, "must be an integer >= 2")
+    need = max(MIN_INTERVALS, 2 * blocks)
+    if n_intervals < need:
+        raise ParameterError("renormalisations", n_intervals,
+                             f"too few counted renormalisation intervals: need at least {need} "
+                             "(lengthen the run or shorten the interval)")
+
+
+def _orthonormal(rng: np.random.Generator, dim: int, q: int) -> np.ndarray:
+    qm, _ = np.linalg.qr(rng.standard_normal((dim, q)))
+    return qm
+
+
+ProgressFn = Callable[[int, int], None]
+
+
+def lyapunov_spectrum(system: DelaySystem, n_exponents: int, interval_steps: int,
+                      n_intervals: int, d0: float = 1e-8, align_intervals: int = 0,
+                      blocks: int = DEFAULT_BLOCKS, seed: int = 0,
+                      progress: ProgressFn | None = None) -> LyapunovResult:
+    """Benettin's method on ``system`` from its current state (see the module doc).
+
+    Parameters
+    ----------
+    n_exponents : how many of the largest exponents
+    interval_steps : steps between renormalisations (interval T = steps * dt)
+    n_intervals : counted intervals (after ``align_intervals`` uncounted ones)
+    d0 : clone distance in the rms-over-samples norm
+    seed : seed of the initial orthonormal directions
+    """
+    x = system.segment()
+    dim = x.size
+    check_request(n_exponents, dim, d0, n_intervals, blocks)
+    if interval_steps < 1:
+        raise ParameterError("interval_steps", interval_steps, "must be >= 1")
+    w = 1.0 / math.sqrt(system.samples)        # the rms-over-samples norm is w * |.|_2
+    rng = np.random.default_rng(seed)
+    q = _orthonormal(rng, dim, n_exponents)
+    clones = []
+    for i in range(n_exponents):
+        c = system.clone()
+        c.load_segment(x + (d0 / w) * q[:, i])
+        clones.append(c)
+    T = interval_steps * system.dt
+    total = align_intervals + n_intervals
+    local = np.empty((n_intervals, n_exponents))
+    times = np.empty(n_intervals)
+    t_start = time.perf_counter()
+    steps_done = 0
+    for r in range(total):
+        for _ in range(interval_steps):
+            system.step()
+            for c in clones:
+                c.step()
+        steps_done += interval_steps
+        x = system.segment()
+        y = np.empty((dim, n_exponents))
+        for i, c in enumerate(clones):
+            y[:, i] = (c.segment() - x) * (w / d0)
+        q, rr = np.linalg.qr(y)
+        diag = np.diag(rr)
+        sign = np.where(diag < 0, -1.0, 1.0)
+        q = q * sign
+        if not np.all(np.isfinite(diag)):
+            raise FloatingPointError(f"non-finite growth in interval {r}: the state diverged")
+        if r >= align_intervals:
+            k = r - align_intervals
+            with np.errstate(divide="ignore"):
+                local[k] = np.log(np.abs(diag)) / T
+            times[k] = steps_done * system.dt
+        for i, c in enumerate(clones):
+            c.load_segment(x + (d0 / w) * q[:, i])
+        if progress is not None:
+            progress(r + 1, total)
+    wall = time.perf_counter() - t_start
+    return _result(local, times, blocks, d0, T, dim, align_intervals * T, wall)
+
+
+def _result(local, times, blocks, d0, T, dim, aligned_from, wall) -> LyapunovResult:
+    k = len(local)
+    size = k // blocks
+    used = local[k - size * blocks:]          # drop the oldest leftover intervals
+    means = used.reshape(blocks, size, -1).mean(axis=1)
+    exps = local.mean(axis=0)
+    err = means.std(axis=0, ddof=1) / math.sqrt(blocks)
+    running = np.cumsum(local, axis=0) / np.arange(1, k + 1)[:, None]
+    return LyapunovResult(exps, err, local, times, running, means, float(d0), float(T), int(dim),
+                          float(aligned_from), float(wall))
+
+
+# ---- the swarm, from its parameters ----------------------------------------------------
+@dataclass(frozen=True)
+class LyapunovSettings:
+    """How to measure: exponents wanted, clone distance, interval, statistics.
+
+    ``transient`` (time units, base only) defaults to half of ``t_end``; of the rest,
+    the first ``align`` fraction runs the clones uncounted.
+    """
+
+    n_exponents: int = 1
+    perturbation: float = 1e-8
+    interval: float = 1.0
+    transient: float | None = None
+    align: float = 0.1
+    blocks: int = DEFAULT_BLOCKS
+    seed: int = 0
+
+    def plan(self, params: SwarmParams) -> tuple[int, int, int, int]:
+        """(transient_steps, interval_steps, align_intervals, counted_intervals); raises
+        ParameterError for anything the method cannot serve (before any work)."""
+        dt = params.dt
+        if not (math.isfinite(self.interval) and self.interval > 0):
+            raise ParameterError("interval", self.interval, "must be a number > 0")
+        isteps = int(round(self.interval / dt))
+        if isteps < 1 or abs(isteps * dt - self.interval) > 1e-9 * max(1.0, self.interval):
+            raise ParameterError("interval", self.interval, f"must be a whole number of steps dt={dt:g}")
+        transient = 0.5 * params.t_end if self.transient is None else self.transient
+        if not (math.isfinite(transient) and 0 <= transient < params.t_end):
+            raise ParameterError("transient", transient, f"must be in [0, t_end={params.t_end:g})")
+        if not (0 <= self.align < 1):
+            raise ParameterError("align", self.align, "must be in [0, 1)")
+        tsteps = max(int(round(transient / dt)), params.delay_steps + 1)
+        left = params.n_steps - tsteps
+        n_all = left // isteps
+        n_align = int(self.align * n_all)
+        counted = n_all - n_align
+        check_request(self.n_exponents, SwarmSystem.dimension(params), self.perturbation,
+                      counted, self.blocks)
+        return tsteps, isteps, n_align, counted
+
+
+def swarm_lyapunov(params: SwarmParams, settings: LyapunovSettings = LyapunovSettings(),
+                   initial=None, progress: ProgressFn | None = None) -> LyapunovResult:
+    """Largest Lyapunov exponents of the swarm ``params`` describes (whole delay state).
+
+    The base runs ``transient`` alone, then with ``n_exponents`` clones to ``t_end``.
+    """
+    from .simulator import Simulator
+    tsteps, isteps, n_align, counted = settings.plan(params)
+    sim = Simulator(params, initial)
+    for _ in range(tsteps):
+        sim.step()
+    res = lyapunov_spectrum(SwarmSystem(sim), settings.n_exponents, isteps, counted,
+                            settings.perturbation, n_align, settings.blocks, settings.seed,
+                            progress)
+    res.times = res.times + tsteps * params.dt
+    res.aligned_from += tsteps * params.dt
+    res.info.update({"transient": tsteps * params.dt, "seed_directions": settings.seed})
+    return res
+
+
+def perturbation_scan(params: SwarmParams, perturbations, settings: LyapunovSettings = LyapunovSettings(),
+                      initial=None) -> list[LyapunovResult]:
+    """The same measurement at several clone distances (the sharp-H check)."""
+    out = []
+    for d0 in perturbations:
+        out.append(swarm_lyapunov(params, LyapunovSettings(**{**settings.__dict__, "perturbation": float(d0)}),
+                                  initial))
+    return out
