@@ -57,6 +57,11 @@ CASES = [
     ("replay: not an MCAP file", ["replay", "{d}/text.mcap"], "not an MCAP"),
     ("video: missing input", ["video", "{d}/nope.mcap", "{out}.gif"], "nope.mcap"),
     ("monitor: parameters from a non-bag", ["monitor", "--params-from", "{d}/text.mcap"], "not an MCAP"),
+    ("lyapunov: perturbation = 0", ["lyapunov", "--perturbation", "0"], "perturbation=0.0"),
+    ("lyapunov: negative perturbation", ["lyapunov", "--perturbation=-1e-8"], "perturbation=-1e-08"),
+    ("lyapunov: too few renormalisations", ["lyapunov", "--t-end", "10", "--interval", "2"], "renormalisations=2"),
+    ("lyapunov: more exponents than the state dimension", ["lyapunov", "--n-agents", "2", "--tau", "0.02", "--n-exponents", "100"], "n_exponents=100"),
+    ("lyapunov: negative tau", ["lyapunov", "--tau", "-1"], "tau=-1.0"),
 ]
 
 

@@ -152,3 +152,20 @@ def test_check_request_dimension_boundary():
     check_request(5, 5, 1e-8, 100)
     with pytest.raises(ParameterError):
         check_request(6, 5, 1e-8, 100)
+
+
+def test_cli_json_has_exponents_stderr_and_params(swarm_cmd):
+    import json
+    import subprocess
+    out = subprocess.run(swarm_cmd + ["lyapunov", "--n-agents", "6", "--t-end", "30", "--interval", "0.5",
+                                      "--n-exponents", "2", "--json", "-q"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert len(d["exponents"]) == 2 and len(d["stderr"]) == 2
+    assert d["params"]["n_agents"] == 6 and d["params"]["t_end"] == 30.0
+    assert len(d["running"]["t"]) == len(d["running"]["exponents"]) > 10
+    # the library gives the same numbers for the same parameters
+    r = swarm_lyapunov(SwarmParams(n_agents=6, t_end=30),
+                       LyapunovSettings(n_exponents=2, interval=0.5))
+    assert np.allclose(r.exponents, d["exponents"], rtol=0, atol=1e-12)

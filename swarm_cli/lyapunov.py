@@ -1,0 +1,90 @@
+"""``swarm lyapunov``: the largest Lyapunov exponents of the full swarm (whole delay state)."""
+from __future__ import annotations
+
+import argparse
+
+from . import common
+
+OPTIONS = {"n_exponents": 1, "perturbation": 1e-8, "interval": 1.0, "transient": None,
+           "align": 0.1, "blocks": 10, "direction_seed": 0}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "lyapunov", help="largest Lyapunov exponents of the swarm, with error bars",
+        description="Benettin's method over the whole delay-equation state (every stored "
+                    "grid state on [t - tau, t]): finite-difference clones, each with its "
+                    "own history, renormalised by QR every --interval. The first --transient "
+                    "time units run the swarm alone, the next --align fraction aligns the "
+                    "clones uncounted; the error bar is the standard error of --blocks block "
+                    "means. Takes every model flag of 'swarm simulate'.")
+    common.add_config_argument(p)
+    common.add_param_flags(p)
+    g = p.add_argument_group("Lyapunov options")
+    g.add_argument("--n-exponents", dest="n_exponents", type=int, default=None, metavar="Q",
+                   help="how many of the largest exponents (default 1)")
+    g.add_argument("--perturbation", type=float, default=None, metavar="D0",
+                   help="clone distance, rms over the segment's samples (default 1e-8)")
+    g.add_argument("--interval", type=float, default=None, metavar="T",
+                   help="time between renormalisations, a whole number of dt (default 1)")
+    g.add_argument("--transient", type=float, default=None, metavar="T",
+                   help="time units run without clones (default: half of t_end)")
+    g.add_argument("--align", type=float, default=None, metavar="F",
+                   help="fraction of the remaining intervals run uncounted (default 0.1)")
+    g.add_argument("--blocks", type=int, default=None, metavar="B",
+                   help="blocks for the standard error (default 10)")
+    g.add_argument("--direction-seed", dest="direction_seed", type=int, default=None, metavar="S",
+                   help="seed of the clones' initial directions (default 0)")
+    common.add_output_flags(p)
+    p.set_defaults(func=run)
+
+
+def settings_from(opts: dict):
+    from swarmdelay.errors import ParameterError
+    from swarmdelay.lyapunov import LyapunovSettings
+    for key in ("n_exponents", "blocks", "direction_seed"):
+        v = opts[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ParameterError(key, v, "must be an integer")
+    for key in ("perturbation", "interval", "align"):
+        v = opts[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(key, v, "must be a number")
+    return LyapunovSettings(n_exponents=opts["n_exponents"], perturbation=float(opts["perturbation"]),
+                            interval=float(opts["interval"]), transient=opts["transient"],
+                            align=float(opts["align"]), blocks=opts["blocks"],
+                            seed=opts["direction_seed"])
+
+
+def human_summary(summary: dict) -> str:
+    p = summary["params"]
+    k = "sharp" if p["k"] is None else p["k"]
+    lines = [f"swarm N={p['n_agents']} a={p['a']} tau={p['tau']} eps={p['eps']} k={k} "
+             f"dt={p['dt']} t_end={p['t_end']} seed={p['seed']} ({p['integrator']})",
+             f"  counted   t = {summary['counted_from']:g} .. {p['t_end']:g}, "
+             f"{summary['counted_intervals']} intervals of {summary['interval']:g}, "
+             f"d0 = {summary['perturbation']:g}, state dimension {summary['state_dimension']}"]
+    for i, (e, s) in enumerate(zip(summary["exponents"], summary["stderr"])):
+        lines.append(f"  lambda_{i + 1}  {e:+.5f} +- {s:.5f} per time unit")
+    lines.append(f"  wall      {summary['wall_time_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    params, opts = common.resolve(args, OPTIONS)
+    settings = settings_from(opts)
+    settings.plan(params)                     # every bad request fails here, before any work
+    from swarmdelay.lyapunov import swarm_lyapunov
+    from swarmdelay.simulator import Simulator
+    Simulator(params)                         # bad initial-condition files fail here too
+    common.log(f"lyapunov: N={params.n_agents} eps={params.eps} t_end={params.t_end} dt={params.dt} "
+               f"({settings.n_exponents} exponents, d0={settings.perturbation:g})", args.quiet)
+    progress = common.CountProgress("lyapunov", "interval", enabled=not args.quiet)
+    res = swarm_lyapunov(params, settings, progress=progress)
+    every = max(1, len(res.times) // 200)
+    summary = {"command": "lyapunov", **res.to_dict(running_every=every), "params": params.to_dict()}
+    if args.json:
+        common.emit_json(summary)
+    else:
+        print(human_summary(summary))
+    return 0
