@@ -66,8 +66,18 @@ def human_summary(summary: dict) -> str:
              f"d0 = {summary['perturbation']:g}, state dimension {summary['state_dimension']}"]
     for i, (e, s) in enumerate(zip(summary["exponents"], summary["stderr"])):
         lines.append(f"  lambda_{i + 1}  {e:+.5f} +- {s:.5f} per time unit")
+    c = summary.get("classification")
+    if c:
+        m = c["metrics"]
+        k01, th = m.get("zero_one_K"), m.get("section_dimension")
+        lines.append(f"  dynamics  {c['dynamics']} (state {c['state']}; f1={_f(m['com_f1'])}, "
+                     f"f2={_f(m['com_f2'])}; 0-1 test K={_f(k01)}, section dimension {_f(th)})")
     lines.append(f"  wall      {summary['wall_time_s']:.1f} s")
     return "\n".join(lines)
+
+
+def _f(x) -> str:
+    return "-" if x is None else f"{x:.4f}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,9 +90,12 @@ def run(args: argparse.Namespace) -> int:
     common.log(f"lyapunov: N={params.n_agents} eps={params.eps} t_end={params.t_end} dt={params.dt} "
                f"({settings.n_exponents} exponents, d0={settings.perturbation:g})", args.quiet)
     progress = common.CountProgress("lyapunov", "interval", enabled=not args.quiet)
-    res = swarm_lyapunov(params, settings, progress=progress)
+    res = swarm_lyapunov(params, settings, progress=progress, classify=True)
     every = max(1, len(res.times) // 200)
     summary = {"command": "lyapunov", **res.to_dict(running_every=every), "params": params.to_dict()}
+    if "classification" in summary:  # the labels at the top level, as simulate prints them
+        summary["dynamics"] = summary["classification"]["dynamics"]
+        summary["state"] = summary["classification"]["state"]
     if args.json:
         common.emit_json(summary)
     else:

@@ -264,7 +264,8 @@ ProgressFn = Callable[[int, int], None]
 def lyapunov_spectrum(system: DelaySystem, n_exponents: int, interval_steps: int,
                       n_intervals: int, d0: float = 1e-8, align_intervals: int = 0,
                       blocks: int = DEFAULT_BLOCKS, seed: int = 0,
-                      progress: ProgressFn | None = None) -> LyapunovResult:
+                      progress: ProgressFn | None = None,
+                      observer: Callable[[], None] | None = None) -> LyapunovResult:
     """Benettin's method on ``system`` from its current state (see the module doc).
 
     Parameters
@@ -274,6 +275,7 @@ def lyapunov_spectrum(system: DelaySystem, n_exponents: int, interval_steps: int
     n_intervals : counted intervals (after ``align_intervals`` uncounted ones)
     d0 : clone distance in the rms-over-samples norm
     seed : seed of the initial orthonormal directions
+    observer : called after every step of the base (e.g. to record its series)
     """
     x = system.segment()
     dim = x.size
@@ -297,6 +299,8 @@ def lyapunov_spectrum(system: DelaySystem, n_exponents: int, interval_steps: int
     for r in range(total):
         for _ in range(interval_steps):
             system.step()
+            if observer is not None:
+                observer()
             for c in clones:
                 c.step()
         steps_done += interval_steps
@@ -377,23 +381,52 @@ class LyapunovSettings:
 
 
 def swarm_lyapunov(params: SwarmParams, settings: LyapunovSettings = LyapunovSettings(),
-                   initial=None, progress: ProgressFn | None = None) -> LyapunovResult:
+                   initial=None, progress: ProgressFn | None = None,
+                   classify: bool = False) -> LyapunovResult:
     """Largest Lyapunov exponents of the swarm ``params`` describes (whole delay state).
 
     The base runs ``transient`` alone, then with ``n_exponents`` clones to ``t_end``.
+    With ``classify`` the base's motion over the clones' run is classified as
+    ``swarm simulate`` does, with the exponent (``chaotic`` label) and the 0-1 test and
+    section dimension of :mod:`swarmdelay.analysis.chaos`, in ``info["classification"]``.
     """
     from .simulator import Simulator
     tsteps, isteps, n_align, counted = settings.plan(params)
     sim = Simulator(params, initial)
     for _ in range(tsteps):
         sim.step()
+    series: list[tuple[np.ndarray, np.ndarray]] = []
+    snaps: list[tuple[np.ndarray, np.ndarray]] = []
+    every = max(1, int(round(1.0 / params.dt)))
+
+    def observe() -> None:
+        r, v = sim.agents.r, sim.agents.v
+        series.append((r.mean(axis=0), v.mean(axis=0)))
+        if sim.step_index % every == 0:
+            snaps.append((r, v))
     res = lyapunov_spectrum(SwarmSystem(sim), settings.n_exponents, isteps, counted,
                             settings.perturbation, n_align, settings.blocks, settings.seed,
-                            progress)
+                            progress, observe if classify else None)
     res.times = res.times + tsteps * params.dt
     res.aligned_from += tsteps * params.dt
     res.info.update({"transient": tsteps * params.dt, "seed_directions": settings.seed})
+    if classify and len(series) >= 16:
+        res.info["classification"] = classify_base(params, tsteps, series, snaps, res)
     return res
+
+
+def classify_base(params: SwarmParams, tsteps: int, series, snaps, res: LyapunovResult) -> dict:
+    """The classification of the base run with the exponent and the chaos indicators."""
+    from .analysis.chaos import chaos_metrics
+    from .analysis.classify import classify
+    com = np.array([c for c, _ in series])
+    comv = np.array([v for _, v in series])
+    t = (tsteps + 1 + np.arange(len(series))) * params.dt
+    pos = np.array([r for r, _ in snaps]) if snaps else None
+    vel = np.array([v for _, v in snaps]) if snaps else None
+    c = classify(t, com, comv, pos, vel, lyapunov=(float(res.exponents[0]), float(res.stderr[0])))
+    c.metrics.update(chaos_metrics(t, com, comv, c.metrics["com_f1"]))
+    return c.to_dict()
 
 
 def perturbation_scan(params: SwarmParams, perturbations, settings: LyapunovSettings = LyapunovSettings(),

@@ -25,6 +25,14 @@ Two labels, each from documented metrics and thresholds (module constants):
                       that is no harmonic of the first (power >= ``SECOND_PEAK_POWER``
                       of the dominant): motion on a torus
 ``aperiodic``         no recurrence and no second frequency
+``chaotic``           only when a largest Lyapunov exponent with its standard error is
+                      passed (``lyapunov=(lambda_1, stderr)``, from
+                      :mod:`swarmdelay.lyapunov`) and it is positive beyond its error bar:
+                      lambda_1 > ``CHAOS_SIGMAS`` x stderr and lambda_1 >
+                      ``CHAOS_MIN_EXPONENT``; it replaces ``quasi_periodic``,
+                      ``aperiodic`` and ``unresolved`` (never rest, steady, periodic or a
+                      locked torus: those recur). The 0-1 test and section dimension of
+                      :mod:`.chaos` are reported beside it, never used for it.
 ``unresolved``        fewer than ``MIN_SECTION_POINTS`` section crossings in the window
 
 The section used for the dynamics is drift-immune and works for any orientation of the
@@ -55,12 +63,15 @@ RECURRENCE_TOL = 0.01
 MAX_LOCK_PERIOD = 12
 SECOND_PEAK_POWER = 1e-3
 MIN_SECTION_POINTS = 10
+CHAOS_SIGMAS = 3.0
+CHAOS_MIN_EXPONENT = 1e-3
 
 THRESHOLDS = {
     "polarized": POLARIZED, "unpolarized": UNPOLARIZED, "straight": STRAIGHT,
     "collapsed_radius": COLLAPSED_RADIUS, "min_group": MIN_GROUP, "rest_speed": REST_SPEED,
     "recurrence_tol": RECURRENCE_TOL, "max_lock_period": MAX_LOCK_PERIOD,
     "second_peak_power": SECOND_PEAK_POWER, "min_section_points": MIN_SECTION_POINTS,
+    "chaos_sigmas": CHAOS_SIGMAS, "chaos_min_exponent": CHAOS_MIN_EXPONENT,
 }
 
 
@@ -109,7 +120,8 @@ def velocity_section(t: np.ndarray, com_velocity: np.ndarray):
 
 
 def classify(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
-             positions: np.ndarray, velocities: np.ndarray) -> Classification:
+             positions: np.ndarray, velocities: np.ndarray,
+             lyapunov: tuple[float, float] | None = None) -> Classification:
     """Classify the window given (everything passed is taken as post-transient).
 
     Parameters
@@ -117,6 +129,7 @@ def classify(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
     com_t : (S,) uniformly spaced times of the CoM series
     com, com_velocity : (S, 2) R(t) and R'(t)
     positions, velocities : (K, N, 2) agent snapshots in the same window
+    lyapunov : optional (lambda_1, stderr) of the same run; enables ``chaotic``
     """
     com_t = np.asarray(com_t, dtype=float)
     com = np.asarray(com, dtype=float)
@@ -175,4 +188,15 @@ def classify(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
             dynamics = "quasi_periodic"
         else:
             dynamics = "aperiodic"
+    if lyapunov is not None:
+        lam, err = float(lyapunov[0]), float(lyapunov[1])
+        m["lyapunov_exponent"], m["lyapunov_stderr"] = lam, err
+        if (dynamics in ("quasi_periodic", "aperiodic", "unresolved")
+                and is_chaotic(lam, err)):
+            dynamics = "chaotic"
     return Classification(state, dynamics, lock, m)
+
+
+def is_chaotic(lambda_1: float, stderr: float) -> bool:
+    """The exponent's error bar says chaos: lambda_1 > CHAOS_SIGMAS stderr and > CHAOS_MIN_EXPONENT."""
+    return bool(lambda_1 > CHAOS_SIGMAS * stderr and lambda_1 > CHAOS_MIN_EXPONENT)
