@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 
 from . import common
+from .simulate import _f
 
 OPTIONS = {"n_exponents": 1, "perturbation": 1e-8, "interval": 1.0, "transient": None,
            "align": 0.1, "blocks": 10, "direction_seed": 0}
@@ -74,10 +75,6 @@ def human_summary(summary: dict) -> str:
                      f"f2={_f(m['com_f2'])}; 0-1 test K={_f(k01)}, section dimension {_f(th)})")
     lines.append(f"  wall      {summary['wall_time_s']:.1f} s")
     return "\n".join(lines)
-
-
-def _f(x) -> str:
-    return "-" if x is None else f"{x:.4f}"
 
 
 def run(args: argparse.Namespace) -> int:

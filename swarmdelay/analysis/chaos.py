@@ -20,7 +20,7 @@ whitened by their covariance (a thin ellipse becomes a circle); C(r) is the frac
 pairs closer than r, and the dimension is the slope of log C against log r between the
 radii where C = ``DIMENSION_QUANTILES`` (0.2 % and 2 % of the pairs: small scales, yet
 tens of pairs per point for a few hundred points). Few points bias it (a curve sampled
-by 100 points reads ~1.0-1.2).
+by 100 points reads ~1.0-1.2; 50 points, the fewest used, are a rough estimate).
 
 Neither number decides the ``chaotic`` label of :mod:`.classify`: only the largest
 Lyapunov exponent and its error bar do (see ``CHAOS_SIGMAS``).
@@ -39,7 +39,7 @@ SAMPLES_PER_PERIOD = 4
 #: Correlation sums between which the section's dimension is read (fractions of pairs).
 DIMENSION_QUANTILES = (0.002, 0.02)
 #: Fewest section points for a dimension.
-MIN_DIMENSION_POINTS = 100
+MIN_DIMENSION_POINTS = 50
 
 
 def zero_one_test(phi: np.ndarray, n_frequencies: int = N_FREQUENCIES, seed: int = 0,
