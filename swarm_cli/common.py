@@ -40,6 +40,7 @@ PARAM_HELP = {
     "init_speed": "largest initial speed of the disc condition",
     "init_file": ".npz with positions, velocities (initial=file)",
     "init_noise": "std of a seeded Gaussian kick added to the initial state",
+    "kernel": "coupling-sum kernel: auto|pairwise|grid (grid: exact, sharp H only)",
 }
 
 

@@ -38,7 +38,8 @@ def human_summary(summary: dict) -> str:
     k = "sharp" if p["k"] is None else p["k"]
     lines = [
         f"swarm N={p['n_agents']} a={p['a']} tau={p['tau']} eps={p['eps']} k={k} "
-        f"c_r={p['c_r']} dt={p['dt']} t_end={p['t_end']} seed={p['seed']} ({p['integrator']})",
+        f"c_r={p['c_r']} dt={p['dt']} t_end={p['t_end']} seed={p['seed']} ({p['integrator']}, "
+        f"{summary.get('kernel', 'pairwise')} kernel)",
         f"  state     {summary['state']}   ({m['frac_ccw']:.0%} ccw / {m['frac_cw']:.0%} cw, "
         f"{m['n_clusters']} clusters, ring radius {m['ring_radius']:.3f}, "
         f"polarization {m['polarization']:.2f})",
@@ -101,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder.finish()
     summary = {"command": "simulate", "success": result.success, "message": result.message,
-               **summary, "params": params.to_dict(), "wall_time_s": result.wall_time,
+               **summary, "params": params.to_dict(), "kernel": sim.network.kernel,
+               "wall_time_s": result.wall_time,
                "ms_per_time_unit": 1e3 * result.wall_time / max(result.com_t[-1] - result.com_t[0], 1e-300),
                "out": opts["out"], "bag": opts["bag"]}
     if args.json:

@@ -28,6 +28,10 @@ swarms having range dependent communication delay"):
 ``init_file``           ``.npz`` with ``positions`` and ``velocities`` (``file``)
 ``init_noise``          std of a seeded Gaussian kick added to every initial position
                         and velocity component (any ``initial``; 0 = none)
+``kernel``              how the coupling sums are computed: ``"pairwise"`` (O(N^2),
+                        the reference), ``"grid"`` (sharp H only, exact, see
+                        :mod:`swarmdelay.grid`) or ``"auto"`` (the grid for sharp H
+                        without repulsion from ``GRID_MIN_AGENTS`` agents on)
 ======================  ==========================================================
 
 Initial history: the swarm is taken to have sat still at its initial positions for all
@@ -45,6 +49,11 @@ from .validate import choice, integer, real
 INTEGRATORS = ("euler", "heun", "rk4")
 INITIAL_KINDS = ("disc", "ring", "collapsed", "file")
 REPULSION_SCALINGS = ("none", "per_n")
+KERNELS = ("auto", "pairwise", "grid")
+#: ``kernel="auto"`` uses the grid from this many agents on (measured cross-over,
+#: ``scripts/bench``); it is a field of the run record, since the kernels agree to
+#: rounding, not to the bit.
+GRID_MIN_AGENTS = 400
 
 #: Relative tolerance for "tau is a whole number of steps".
 _STEP_TOL = 1e-9
@@ -91,6 +100,7 @@ class SwarmParams:
     init_speed: float = 1.0
     init_file: str | None = None
     init_noise: float = 0.0
+    kernel: str = "auto"
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -118,6 +128,10 @@ class SwarmParams:
         if self.initial == "file" and not self.init_file:
             raise ParameterError("init_file", self.init_file,
                                  "a path to an .npz file is required when initial='file'")
+        choice("kernel", self.kernel, KERNELS)
+        if self.kernel == "grid" and self.k is not None:
+            raise ParameterError("kernel", "grid", f"needs the sharp H (k=sharp), not k={self.k:g}: "
+                                 "the smooth H has no compact support and stays pairwise")
         steps = self.tau / self.dt
         if abs(steps - round(steps)) > _STEP_TOL * max(1.0, steps):
             raise ParameterError(
@@ -148,6 +162,16 @@ class SwarmParams:
     def sharp(self) -> bool:
         """True when H is the sharp Heaviside step (``k is None``)."""
         return self.k is None
+
+    @property
+    def resolved_kernel(self) -> str:
+        """The kernel that runs: ``kernel`` itself, or for ``"auto"`` the grid when H is
+        sharp, there is no repulsion and N >= ``GRID_MIN_AGENTS``, else pairwise."""
+        if self.kernel != "auto":
+            return self.kernel
+        if self.k is None and self.c_r == 0.0 and self.n_agents >= GRID_MIN_AGENTS:
+            return "grid"
+        return "pairwise"
 
     @property
     def a_eff(self) -> float:

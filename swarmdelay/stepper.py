@@ -22,6 +22,7 @@ import numpy as np
 
 from .history import DelayBuffer
 from .integrators import TABLEAUX, combine, stage_state
+from .grid import grid_coupling_sums
 from .kernels import coupling_sums
 from .model import acceleration, kappa_array
 from .params import SwarmParams
@@ -94,6 +95,9 @@ class NetworkSide:
                                    past_positions, past_velocities)
         self.with_repulsion = params.c_r != 0.0
         self.last_hsum: np.ndarray | None = None
+        #: "pairwise" or "grid" (params.resolved_kernel): the sums' kernel
+        self.kernel = params.resolved_kernel
+        self._sums = grid_coupling_sums if self.kernel == "grid" else coupling_sums
 
     def delayed_positions(self, n: int, c: float, r_stage: np.ndarray) -> np.ndarray:
         """r_j((n + c) dt - tau) for all j; the stage positions themselves when tau = 0."""
@@ -106,7 +110,7 @@ class NetworkSide:
         """Coupling sums (attr, rep, hsum) for receivers at stage time (n + c) dt."""
         p = self.params
         r_del = np.ascontiguousarray(self.delayed_positions(n, c, r_stage))
-        out = coupling_sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
+        out = self._sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
                             r_del, p.eps, p.k, p.l_r, self.with_repulsion)
         return out
 

@@ -1,0 +1,164 @@
+"""The grid kernel (swarmdelay.grid) against the pairwise reference (swarmdelay.kernels).
+
+Guarantee under test: the same delivery decision for every pair (so ``hsum`` is equal),
+the attraction sums equal to 1e-12 relative to (N - 1) times the size of the
+configuration, results independent of the thread count and of how receivers are
+batched. Inputs are adversarial: ties at exactly eps, points on cell edges, all agents in
+one cell, empty cells, eps = 0 and eps beyond the swarm.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from swarmdelay import SwarmParams, Simulator
+from swarmdelay.errors import ParameterError
+from swarmdelay.grid import grid_coupling_sums
+from swarmdelay.kernels import coupling_sums
+
+
+def _states(name: str, n: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """(r_now, r_delayed) for a named configuration."""
+    if name == "random":
+        rn = rng.uniform(-1, 1, (n, 2))
+        return rn, rn + rng.normal(0, 0.3, (n, 2))
+    if name == "clusters":  # a few tight clusters far apart
+        centres = rng.uniform(-3, 3, (4, 2))
+        rn = centres[rng.integers(0, 4, n)] + rng.normal(0, 1e-3, (n, 2))
+        return rn, rn + rng.normal(0, 1e-3, (n, 2))
+    if name == "ring":
+        phi = 2 * np.pi * np.arange(n) / n
+        rn = 0.7 * np.c_[np.cos(phi), np.sin(phi)]
+        return rn, 0.7 * np.c_[np.cos(phi - 1.2), np.sin(phi - 1.2)]
+    if name == "collapsed":  # every agent at one point, far from the origin
+        rn = np.tile([[12.5, -3.25]], (n, 1))
+        return rn, rn.copy()
+    if name == "lattice":  # exact binary coordinates: points on cell edges, ties at eps
+        side = int(np.ceil(np.sqrt(n)))
+        ij = np.array([(i % side, i // side) for i in range(n)], float)
+        rd = 0.25 * ij
+        return rd + 0.125, rd
+    raise ValueError(name)
+
+
+STATES = ["random", "clusters", "ring", "collapsed", "lattice"]
+EPS = [0.0, 0.01, 0.25, 0.5, 1.0, 1e3]
+
+
+def _check(rn, rd, r_recv, idx, eps):
+    pa, _, ph = coupling_sums(r_recv, idx, rn, rd, eps, None)
+    ga, _, gh = grid_coupling_sums(r_recv, idx, rn, rd, eps)
+    # independent count of delayed senders (numpy, the rule "delayed iff d^2 > eps^2")
+    d2 = ((r_recv[:, None, :] - rd[None, :, :]) ** 2).sum(-1)
+    delayed = d2 > eps * eps
+    delayed[np.arange(len(idx)), idx] = False
+    assert np.array_equal(ph, delayed.sum(1))
+    assert np.array_equal(gh, ph)
+    size = np.abs(np.concatenate([rn, rd, r_recv]) - rd[0]).max()
+    tol = 1e-12 * (len(rn) - 1) * max(size, 1e-300)
+    assert np.abs(ga - pa).max() <= tol, (np.abs(ga - pa).max(), tol)
+    return pa, ga
+
+
+@pytest.mark.parametrize("state", STATES)
+@pytest.mark.parametrize("eps", EPS)
+def test_grid_equals_pairwise(state, eps):
+    rng = np.random.default_rng(7)
+    rn, rd = _states(state, 600, rng)
+    idx = np.arange(len(rn), dtype=np.int64)
+    pa, _ = _check(rn, rd, rn, idx, eps)
+    if state == "collapsed":
+        assert not pa.any()
+
+
+@pytest.mark.parametrize("eps", [0.25, 0.5, np.sqrt(0.125), 0.125 * np.sqrt(2)])
+def test_ties_at_exactly_eps_on_cell_edges(eps):
+    """Receivers placed so that many senders sit at exactly eps (lattice neighbours
+    at 0.25 and 0.5, diagonals at sqrt(2)/8) and on the edges of the grid's cells."""
+    _, rd = _states("lattice", 400, None)
+    rn = rd + 0.01
+    idx = np.arange(len(rd), dtype=np.int64)
+    d2 = ((rd[:, None] - rd[None]) ** 2).sum(-1)
+    assert (d2 == eps * eps).sum() > 0 or eps != 0.25  # ties really present
+    _check(rn, rd, rd.copy(), idx, eps)        # receivers on lattice points: exact ties
+    _check(rn, rd, rd + 0.125, idx, eps)       # receivers half-way: ties on diagonals
+
+
+def test_line_and_two_points():
+    """Degenerate boxes: every delayed position on one line; N = 2."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 1, 300)
+    rd = np.c_[x, np.full(300, 0.5)]
+    rn = rd + rng.normal(0, 0.1, rd.shape)
+    idx = np.arange(300, dtype=np.int64)
+    for eps in (0.0, 0.05, 2.0):
+        _check(rn, rd, rn, idx, eps)
+    rd2 = np.array([[0.0, 0.0], [0.3, 0.4]])
+    for eps in (0.49, 0.5, 0.51):
+        _check(rd2 + 0.1, rd2, rd2.copy(), np.arange(2, dtype=np.int64), eps)
+
+
+def test_batches_and_receivers_elsewhere():
+    """A group of receivers gets the bits it gets inside the whole swarm; receivers
+    away from every delayed position (empty cells around them) are handled."""
+    rng = np.random.default_rng(11)
+    rn, rd = _states("random", 900, rng)
+    idx = np.arange(900, dtype=np.int64)
+    whole = grid_coupling_sums(rn, idx, rn, rd, 0.25)
+    part = grid_coupling_sums(rn[300:420], idx[300:420], rn, rd, 0.25)
+    assert np.array_equal(part[0], whole[0][300:420]) and np.array_equal(part[2], whole[2][300:420])
+    far = rn[:50] + 40.0
+    _check(rn, rd, far, idx[:50], 0.25)
+
+
+def test_thread_count_does_not_change_bits():
+    rng = np.random.default_rng(5)
+    rn, rd = _states("random", 3000, rng)
+    idx = np.arange(3000, dtype=np.int64)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = grid_coupling_sums(rn, idx, rn, rd, 0.25)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = grid_coupling_sums(rn, idx, rn, rd, 0.25)
+    finally:
+        numba.set_num_threads(before)
+    assert all(np.array_equal(a, b) for a, b in zip(one, two))
+
+
+def test_kernel_parameter():
+    assert SwarmParams(n_agents=150).resolved_kernel == "pairwise"
+    assert SwarmParams(n_agents=5000).resolved_kernel == "grid"
+    assert SwarmParams(n_agents=5000, k=20.0).resolved_kernel == "pairwise"
+    assert SwarmParams(n_agents=5000, c_r=0.1).resolved_kernel == "pairwise"
+    assert SwarmParams(n_agents=10, kernel="grid").resolved_kernel == "grid"
+    with pytest.raises(ParameterError, match="kernel='grid'"):
+        SwarmParams(kernel="grid", k=20.0)
+    with pytest.raises(ParameterError, match="kernel='fmm'"):
+        SwarmParams(kernel="fmm")
+
+
+def _trajectory_gap(n, t_end, eps, **kw):
+    out = {}
+    for kernel in ("pairwise", "grid"):
+        p = SwarmParams(n_agents=n, t_end=t_end, eps=eps, kernel=kernel, seed=2, **kw)
+        sim = Simulator(p)
+        assert sim.network.kernel == kernel
+        out[kernel] = sim.run(save_every=p.n_steps)
+    a, b = out["pairwise"], out["grid"]
+    assert np.array_equal(a.delayed_fraction[:-1] > 0, b.delayed_fraction[:-1] > 0)
+    return np.abs(a.positions - b.positions).max()
+
+
+def test_trajectory_grid_equals_pairwise_short():
+    assert _trajectory_gap(500, 2.0, 0.25) <= 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("eps", [0.25])
+def test_trajectory_grid_equals_pairwise_n2000(eps):
+    """Issue 14: trajectories within 1e-9 over 10 time units at N = 2,000."""
+    gap = _trajectory_gap(2000, 10.0, eps)
+    print(f"\nN=2000 eps={eps}: largest position gap grid vs pairwise {gap:.2e}")
+    assert gap <= 1e-9
