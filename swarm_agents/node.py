@@ -134,7 +134,13 @@ class AgentGroupNode(Node):
         self._advance()
 
     def _advance(self) -> None:
-        if self._tables is None or self._delivery is None:
+        if self._delivery is None:
+            return
+        if self._delivery[0] == "sums":  # the network summed already: no tables needed
+            _, attr, rep = self._delivery
+            self._delivery = None
+            return self._absorb(attr, rep)
+        if self._tables is None:
             return
         (r_del, r_now, active), delivered = self._tables, self._delivery
         self._tables = self._delivery = None
@@ -145,6 +151,9 @@ class AgentGroupNode(Node):
         else:
             attr, rep = agent_sums_from_positions(self._rs, idx, delivered[1], r_now,
                                                   self.params.l_r, self.with_repulsion, active)
+        self._absorb(attr, rep)
+
+    def _absorb(self, attr: np.ndarray, rep: np.ndarray) -> None:
         self.stepper.absorb(self.stage, attr, rep)
         if self.stage + 1 < self.stepper.stages:
             self.stage += 1

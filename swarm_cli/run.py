@@ -13,7 +13,7 @@ from . import common
 
 OPTIONS = {
     "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": 1,
-    "record_every": 10, "delivery": "branches", "step_timeout": 10.0, "startup_timeout": 60.0,
+    "record_every": 10, "delivery": None, "step_timeout": 10.0, "startup_timeout": 60.0,
     "lost_agent_policy": "abort", "transient": None, "domain_id": None,
     "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
     "core_netns": None, "agent_netns": None, "transport": None,
@@ -40,9 +40,11 @@ def register(sub) -> None:
                    help="agent nodes per agent process (default 1)")
     g.add_argument("--record-every", dest="record_every", type=int, default=None, metavar="K",
                    help="record the whole swarm every K steps (default 10, like --save-every)")
-    g.add_argument("--delivery", choices=("branches", "positions"), default=None,
-                   help="what the network sends: which version of each sender (default), or the "
-                        "delivered positions themselves (13x more bytes at N=150)")
+    g.add_argument("--delivery", choices=("branches", "positions", "sums"), default=None,
+                   help="what the network sends: which version of each sender (default with the "
+                        "pairwise kernel), the delivered positions themselves (13x more bytes at "
+                        "N=150), or each receiver's coupling sums (O(N) bytes; default and only "
+                        "mode with the grid kernel)")
     g.add_argument("--step-timeout", dest="step_timeout", type=float, default=None, metavar="S",
                    help="seconds a step may take before the run ends naming the missing agents (default 10)")
     g.add_argument("--startup-timeout", dest="startup_timeout", type=float, default=None, metavar="S",
@@ -82,6 +84,12 @@ def run(args: argparse.Namespace) -> int:
         opts["agents_per_node"] = params.n_agents
     from swarm_ros.layout import Layout
     from swarm_ros.settings import RunSettings
+    kernel = params.resolved_kernel
+    if opts["delivery"] is None:
+        opts["delivery"] = "sums" if kernel == "grid" else "branches"
+    elif kernel == "grid" and opts["delivery"] != "sums":
+        raise ConfigError(f"invalid delivery={opts['delivery']!r}: the grid kernel runs in the network, "
+                          "so it needs delivery 'sums' (or use --kernel pairwise)")
     try:
         settings = RunSettings(
             run_id=random.SystemRandom().randrange(1, 2**31),
@@ -164,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         code = bad[0] if bad else 0
     result = {"command": "run", "success": code == 0, "exit_code": code,
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
-              "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
+              "kernel": kernel, "delivery": settings.delivery, "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
               "shm_files_removed": len(shm_removed),
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}

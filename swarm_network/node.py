@@ -199,6 +199,9 @@ class NetworkNode(Node):
         c = self.tableau.c[s]
         r_del = np.ascontiguousarray(self.net.delayed_positions(step, c, r_stage))
         p = self.params
+        if self.settings.delivery == "sums":
+            self._deliver_sums(step, s, r_stage, r_del)
+            return self._next_stage(step, s)
         if self.settings.delivery == "positions":
             x, h = delivered_positions(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
         else:
@@ -223,6 +226,34 @@ class NetworkNode(Node):
             else:
                 payload = wire.encode_down(rid, step, s, g, h[lo:hi], p.sharp)
             self.down_pubs[g].publish(wire.wrap_cdr(payload))
+        self._next_stage(step, s)
+
+    def _deliver_sums(self, step: int, s: int, r_stage: np.ndarray, r_del: np.ndarray) -> None:
+        """Delivery mode "sums": each group gets its receivers' coupling sums, computed
+        here with the run's kernel over the senders still in the run."""
+        act = self.active_agents.astype(bool)
+        if act.all():
+            attr, rep, hsum = self.net.coupling_from(r_stage, self.all_idx, r_stage, r_del)
+            na = self.n
+        else:  # dropped senders leave every sum (a/N keeps the original N)
+            keep = np.flatnonzero(act)
+            na = len(keep)
+            sub = self.net.coupling_from(r_stage[keep], np.arange(na, dtype=np.int64),
+                                         r_stage[keep], r_del[keep])
+            attr, rep, hsum = np.zeros((self.n, 2)), np.zeros((self.n, 2)), np.zeros(self.n)
+            attr[keep], rep[keep], hsum[keep] = sub
+        if s == 0:
+            frac = float(hsum[act].sum()) / max(na * (na - 1), 1)
+            self.last_delayed_fraction = frac
+            self._publish_state(step, frac)
+        rid = self.settings.run_id
+        for g in sorted(self.active):
+            rows = self.layout.group_indices(g)
+            lo, hi = rows[0], rows[-1] + 1
+            self.down_pubs[g].publish(wire.wrap_cdr(
+                wire.encode_down_sums(rid, step, s, g, attr[lo:hi], rep[lo:hi])))
+
+    def _next_stage(self, step: int, s: int) -> None:
         self._got = set()
         self._wait_since = time.monotonic()
         if s + 1 < self.tableau.stages:

@@ -23,6 +23,10 @@ kind               direction               payload
 ``DOWN_WEIGHTS``   network -> group        h_ij (count, N) float64 (smooth H)
 ``DOWN_POSITIONS`` network -> group        x_ij (count, N, 2): the delivered positions
                                            themselves
+``DOWN_SUMS``      network -> group        (count, 4): the coupling sums A_i, P_i of the
+                                           group's receivers, computed by the network
+                                           with the run's kernel (O(N) per stage for the
+                                           whole swarm; no TABLES needed)
 ``STATE``          network -> monitor      (N, 4) grid state at ``step``, the fraction of
                                            pairs delivered delayed, then the N-byte mask
                                            of agents still in the run
@@ -50,9 +54,10 @@ HEADER = struct.Struct("<4sIqiiii")
 HEADER_SIZE = HEADER.size  # 32
 
 UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP, TABLES = 1, 2, 3, 4, 5, 6, 7, 8
+DOWN_SUMS = 9
 KIND_NAMES = {UP: "UP", DOWN_BITS: "DOWN_BITS", DOWN_WEIGHTS: "DOWN_WEIGHTS",
               DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP",
-              TABLES: "TABLES"}
+              TABLES: "TABLES", DOWN_SUMS: "DOWN_SUMS"}
 
 
 class ProtocolError(ValueError):
@@ -101,6 +106,12 @@ def encode_down(run_id: int, step: int, stage: int, group: int, h: np.ndarray, s
 
 def encode_down_positions(run_id: int, step: int, stage: int, group: int, x: np.ndarray) -> bytes:
     return _header(run_id, step, stage, group, DOWN_POSITIONS, x.shape[0]) + _f64(x)
+
+
+def encode_down_sums(run_id: int, step: int, stage: int, group: int, attr: np.ndarray,
+                     rep: np.ndarray) -> bytes:
+    return _header(run_id, step, stage, group, DOWN_SUMS, attr.shape[0]) + _f64(
+        np.concatenate([attr, rep], axis=1))
 
 
 def encode_state(run_id: int, step: int, r: np.ndarray, v: np.ndarray, delayed_fraction: float,
@@ -170,9 +181,13 @@ def decode_tables(data, h: Header, n: int) -> tuple[np.ndarray, np.ndarray, np.n
 def decode_down(data, h: Header, n: int):
     """Delivery for ``h.count`` receivers from ``n`` senders.
 
-    Returns ``("branches", h (count, N))`` or ``("positions", x (count, N, 2))``.
+    Returns ``("branches", h (count, N))``, ``("positions", x (count, N, 2))`` or
+    ``("sums", attr (count, 2), rep (count, 2))``.
     """
     g = h.count
+    if h.kind == DOWN_SUMS:
+        s = _finite(_payload(data, h, 32 * g).view("<f8").reshape(g, 4), "coupling sums")
+        return ("sums", s[:, :2], s[:, 2:])
     if h.kind == DOWN_POSITIONS:
         x = _payload(data, h, 16 * g * n).view("<f8").reshape(g, n, 2)
         return ("positions", _finite(x, "delivered positions"))

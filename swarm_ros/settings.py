@@ -7,6 +7,9 @@ from dataclasses import dataclass
 from swarmdelay.errors import ParameterError
 
 
+DELIVERIES = ("branches", "positions", "sums")
+
+
 @dataclass(frozen=True)
 class RunSettings:
     """Settings of one emulation run that are not model parameters.
@@ -14,7 +17,9 @@ class RunSettings:
     run_id            tag in every protocol message; others are rejected
     agents_per_node   G, agents per agent node (1 = one node per agent)
     nodes_per_process agent nodes per agent process
-    delivery          "branches" (which version of each sender, packed) or "positions"
+    delivery          "branches" (which version of each sender, packed), "positions", or
+                      "sums" (the network computes each receiver's coupling sums: O(N)
+                      bytes per stage, the one mode for the grid kernel)
     record_every      the monitor keeps/records the whole swarm every K steps
     monitor_window    the network runs at most this many steps ahead of the monitor
     step_timeout      seconds a step may take before the run ends with an error
@@ -33,8 +38,8 @@ class RunSettings:
     lost_agent_policy: str = "abort"
 
     def __post_init__(self) -> None:
-        if self.delivery not in ("branches", "positions"):
-            raise ParameterError("delivery", self.delivery, "must be 'branches' or 'positions'")
+        if self.delivery not in DELIVERIES:
+            raise ParameterError("delivery", self.delivery, "must be one of " + ", ".join(DELIVERIES))
         if self.lost_agent_policy not in ("abort", "drop"):
             raise ParameterError("lost_agent_policy", self.lost_agent_policy, "must be 'abort' or 'drop'")
         for name in ("agents_per_node", "nodes_per_process", "record_every", "monitor_window"):

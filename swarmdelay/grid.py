@@ -43,11 +43,13 @@ from numba import njit, prange
 
 from .kernels import coupling_sums as pairwise_coupling_sums
 
-__all__ = ["grid_coupling_sums", "POINTS_PER_CELL"]
+__all__ = ["grid_coupling_sums", "POINTS_PER_CELL", "PARALLEL_MIN_RECEIVERS"]
 
 #: Mean number of delayed positions per grid cell.
 POINTS_PER_CELL = 2.0
 _SLACK = 1e-9
+#: Fewest receivers for which the rows are computed on several threads.
+PARALLEL_MIN_RECEIVERS = 2000
 
 
 @njit(cache=True)
@@ -128,96 +130,114 @@ def _col(x, x0, h, ncols):
     return int(c)
 
 
-@njit(cache=True, parallel=True)
-def _query(r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-           swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+@njit(cache=True, inline="always")
+def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+         swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
     n = rd.shape[0]
     eps2 = eps * eps
+    i = recv_idx[g]
+    px = r_recv[g, 0]
+    py = r_recv[g, 1]
+    # margins far above the rounding of every coordinate and cell bound involved
+    s = _SLACK * (h + eps + absmax + abs(px) + abs(py))
+    et = eps + 4.0 * s          # beyond: surely delayed
+    ei = eps - 4.0 * s          # within: surely undelayed
+    cnt = 0
+    wx = 0.0
+    wy = 0.0
+    r_lo = max(_col(py - et - s, y0, h, nrows), 0)
+    r_hi = min(_col(py + et + s, y0, h, nrows), nrows - 1)
+    for r in range(r_lo, r_hi + 1):
+        blo = y0 + r * h - s
+        bhi = y0 + (r + 1) * h + s
+        if py < blo:
+            dymin = blo - py
+        elif py > bhi:
+            dymin = py - bhi
+        else:
+            dymin = 0.0
+        if dymin > et:
+            continue
+        dymax = max(abs(blo - py), abs(bhi - py))
+        wt = math.sqrt(et * et - dymin * dymin)
+        ct0 = max(_col(px - wt - 2.0 * s, x0, h, ncols), 0)
+        ct1 = min(_col(px + wt + 2.0 * s, x0, h, ncols), ncols - 1)
+        if ct0 > ct1:
+            continue
+        ci0 = ct1 + 1
+        ci1 = ct1
+        if ei > dymax:
+            wi = math.sqrt(ei * ei - dymax * dymax)
+            a0 = max(_col(px - wi + 2.0 * s, x0, h, ncols) + 1, ct0)
+            a1 = min(_col(px + wi - 2.0 * s, x0, h, ncols) - 1, ct1)
+            if a0 <= a1:
+                ci0 = a0
+                ci1 = a1
+        base = r * ncols
+        if ci0 <= ci1:
+            cnt += start[base + ci1 + 1] - start[base + ci0]
+            wx += pwx[r, ci1 + 1] - pwx[r, ci0]
+            wy += pwy[r, ci1 + 1] - pwy[r, ci0]
+            q0, q1 = start[base + ct0], start[base + ci0]
+            q2, q3 = start[base + ci1 + 1], start[base + ct1 + 1]
+        else:
+            q0, q1 = start[base + ct0], start[base + ct1 + 1]
+            q2, q3 = 0, 0
+        for q in range(q0, q1):
+            dx = px - sx[q]
+            dy = py - sy[q]
+            if not (dx * dx + dy * dy > eps2):
+                cnt += 1
+                wx += swx[q]
+                wy += swy[q]
+        for q in range(q2, q3):
+            dx = px - sx[q]
+            dy = py - sy[q]
+            if not (dx * dx + dy * dy > eps2):
+                cnt += 1
+                wx += swx[q]
+                wy += swy[q]
+    # the receiver's own slot is not a sender
+    dx = px - rd[i, 0]
+    dy = py - rd[i, 1]
+    if not (dx * dx + dy * dy > eps2):
+        cnt -= 1
+        wx -= rn[i, 0] - rd[i, 0]
+        wy -= rn[i, 1] - rd[i, 1]
+    tx = (sumx - (rd[i, 0] - cx0)) + wx
+    ty = (sumy - (rd[i, 1] - cy0)) + wy
+    attr[g, 0] = (n - 1) * (px - cx0) - tx
+    attr[g, 1] = (n - 1) * (py - cy0) - ty
+    hsum[g] = (n - 1) - cnt
+
+
+@njit(cache=True)
+def _query_serial(r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+                  swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+    for g in range(r_recv.shape[0]):
+        _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+             swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
+
+
+@njit(cache=True, parallel=True)
+def _query_parallel(r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+                    swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+    # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
     for g in prange(r_recv.shape[0]):
-        i = recv_idx[g]
-        px = r_recv[g, 0]
-        py = r_recv[g, 1]
-        # margins far above the rounding of every coordinate and cell bound involved
-        s = _SLACK * (h + eps + absmax + abs(px) + abs(py))
-        et = eps + 4.0 * s          # beyond: surely delayed
-        ei = eps - 4.0 * s          # within: surely undelayed
-        cnt = 0
-        wx = 0.0
-        wy = 0.0
-        r_lo = max(_col(py - et - s, y0, h, nrows), 0)
-        r_hi = min(_col(py + et + s, y0, h, nrows), nrows - 1)
-        for r in range(r_lo, r_hi + 1):
-            blo = y0 + r * h - s
-            bhi = y0 + (r + 1) * h + s
-            if py < blo:
-                dymin = blo - py
-            elif py > bhi:
-                dymin = py - bhi
-            else:
-                dymin = 0.0
-            if dymin > et:
-                continue
-            dymax = max(abs(blo - py), abs(bhi - py))
-            wt = math.sqrt(et * et - dymin * dymin)
-            ct0 = max(_col(px - wt - 2.0 * s, x0, h, ncols), 0)
-            ct1 = min(_col(px + wt + 2.0 * s, x0, h, ncols), ncols - 1)
-            if ct0 > ct1:
-                continue
-            ci0 = ct1 + 1
-            ci1 = ct1
-            if ei > dymax:
-                wi = math.sqrt(ei * ei - dymax * dymax)
-                a0 = max(_col(px - wi + 2.0 * s, x0, h, ncols) + 1, ct0)
-                a1 = min(_col(px + wi - 2.0 * s, x0, h, ncols) - 1, ct1)
-                if a0 <= a1:
-                    ci0 = a0
-                    ci1 = a1
-            base = r * ncols
-            if ci0 <= ci1:
-                cnt += start[base + ci1 + 1] - start[base + ci0]
-                wx += pwx[r, ci1 + 1] - pwx[r, ci0]
-                wy += pwy[r, ci1 + 1] - pwy[r, ci0]
-                q0, q1 = start[base + ct0], start[base + ci0]
-                q2, q3 = start[base + ci1 + 1], start[base + ct1 + 1]
-            else:
-                q0, q1 = start[base + ct0], start[base + ct1 + 1]
-                q2, q3 = 0, 0
-            for q in range(q0, q1):
-                dx = px - sx[q]
-                dy = py - sy[q]
-                if not (dx * dx + dy * dy > eps2):
-                    cnt += 1
-                    wx += swx[q]
-                    wy += swy[q]
-            for q in range(q2, q3):
-                dx = px - sx[q]
-                dy = py - sy[q]
-                if not (dx * dx + dy * dy > eps2):
-                    cnt += 1
-                    wx += swx[q]
-                    wy += swy[q]
-        # the receiver's own slot is not a sender
-        dx = px - rd[i, 0]
-        dy = py - rd[i, 1]
-        if not (dx * dx + dy * dy > eps2):
-            cnt -= 1
-            wx -= rn[i, 0] - rd[i, 0]
-            wy -= rn[i, 1] - rd[i, 1]
-        tx = (sumx - (rd[i, 0] - cx0)) + wx
-        ty = (sumy - (rd[i, 1] - cy0)) + wy
-        attr[g, 0] = (n - 1) * (px - cx0) - tx
-        attr[g, 1] = (n - 1) * (py - cy0) - ty
-        hsum[g] = (n - 1) - cnt
+        _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+             swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
 
 
 def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
                        r_delayed: np.ndarray, eps: float, k: float | None = None, l_r: float = 1.0,
                        with_repulsion: bool = False, out: tuple | None = None,
-                       points_per_cell: float = POINTS_PER_CELL):
+                       points_per_cell: float = POINTS_PER_CELL, parallel: bool = True):
     """Same arguments and results as :func:`swarmdelay.kernels.coupling_sums`, sharp H only.
 
     Returns ``(attr (G, 2), rep (G, 2), hsum (G,))``. ``rep`` comes from the pairwise
-    kernel when ``with_repulsion`` (the grid does the attraction only).
+    kernel when ``with_repulsion`` (the grid does the attraction only). With
+    ``parallel`` and at least ``PARALLEL_MIN_RECEIVERS`` receivers the rows are spread
+    over numba's threads (below that, starting the threads costs more than it saves).
     """
     if k is not None and float(k) > 0.0:
         raise ValueError("the grid kernel needs the sharp H (k=None); the smooth H stays pairwise")
@@ -232,5 +252,6 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     if with_repulsion:
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
     grid = _bin(r_delayed, r_now, float(points_per_cell))
-    _query(r_recv, recv_idx, r_delayed, r_now, float(eps), *grid, attr, hsum)
+    query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
+    query(r_recv, recv_idx, r_delayed, r_now, float(eps), *grid, attr, hsum)
     return out

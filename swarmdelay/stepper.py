@@ -110,9 +110,15 @@ class NetworkSide:
         """Coupling sums (attr, rep, hsum) for receivers at stage time (n + c) dt."""
         p = self.params
         r_del = np.ascontiguousarray(self.delayed_positions(n, c, r_stage))
-        out = self._sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
-                            r_del, p.eps, p.k, p.l_r, self.with_repulsion)
-        return out
+        return self.coupling_from(r_recv, recv_idx, r_stage, r_del)
+
+    def coupling_from(self, r_recv: np.ndarray, recv_idx: np.ndarray, r_stage: np.ndarray,
+                      r_del: np.ndarray):
+        """Coupling sums (attr, rep, hsum) with the run's kernel, from given stage and
+        delayed positions of the senders (the network node's delivery mode "sums")."""
+        p = self.params
+        return self._sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
+                          np.ascontiguousarray(r_del), p.eps, p.k, p.l_r, self.with_repulsion)
 
     def push(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         self.history.push(positions, velocities)

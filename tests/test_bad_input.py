@@ -23,6 +23,7 @@ CASES = [
     ("grid kernel with the smooth H", ["simulate", "--kernel", "grid", "--k", "20"], "kernel='grid'"),
     ("unknown kernel", ["simulate", "--kernel", "fmm"], "kernel='fmm'"),
     ("run: grid kernel with the smooth H", ["run", "--kernel", "grid", "--k", "20"], "kernel='grid'"),
+    ("run: grid kernel with agent-side sums", ["run", "--kernel", "grid", "--delivery", "branches"], "delivery='branches'"),
     ("wrong type on the command line", ["simulate", "--n-agents", "abc"], "'abc'"),
     ("unknown config key", ["simulate", "{d}/unknown.yaml"], "unknown key 'epsilon'"),
     ("wrong type in a config", ["simulate", "{d}/wrongtype.yaml"], "n_agents='many'"),

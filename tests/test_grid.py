@@ -122,9 +122,11 @@ def test_thread_count_does_not_change_bits():
         one = grid_coupling_sums(rn, idx, rn, rd, 0.25)
         numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
         two = grid_coupling_sums(rn, idx, rn, rd, 0.25)
+        serial = grid_coupling_sums(rn, idx, rn, rd, 0.25, parallel=False)
     finally:
         numba.set_num_threads(before)
     assert all(np.array_equal(a, b) for a, b in zip(one, two))
+    assert all(np.array_equal(a, b) for a, b in zip(one, serial))
 
 
 def test_kernel_parameter():

@@ -22,6 +22,7 @@
     init_speed: 1.0
     init_file: ''
     init_noise: 0.0
+    kernel: auto
     run_id: 0
     agents_per_node: 150
     nodes_per_process: 1
