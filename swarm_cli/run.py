@@ -12,7 +12,7 @@ from pathlib import Path
 from . import common
 
 OPTIONS = {
-    "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": 1,
+    "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": None,
     "record_every": 10, "delivery": None, "step_timeout": 10.0, "startup_timeout": 60.0,
     "lost_agent_policy": "abort", "transient": None, "domain_id": None,
     "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
@@ -37,7 +37,8 @@ def register(sub) -> None:
                    help="agents per agent node (default: all in one node; 1 = one node per agent)")
     g.add_argument("--per-agent", action="store_true", help="one node per agent (same as --agents-per-node 1)")
     g.add_argument("--nodes-per-process", dest="nodes_per_process", type=int, default=None, metavar="P",
-                   help="agent nodes per agent process (default 1)")
+                   help="agent nodes per agent process (default 1, or as many as keep the agent "
+                        "processes at 16; more than 100 processes are refused)")
     g.add_argument("--record-every", dest="record_every", type=int, default=None, metavar="K",
                    help="record the whole swarm every K steps (default 10, like --save-every)")
     g.add_argument("--delivery", choices=("branches", "positions", "sums"), default=None,
@@ -82,8 +83,14 @@ def run(args: argparse.Namespace) -> int:
         opts["agents_per_node"] = 1
     if opts["agents_per_node"] is None:
         opts["agents_per_node"] = params.n_agents
-    from swarm_ros.layout import Layout
+    from swarm_ros.layout import Layout, default_nodes_per_process
     from swarm_ros.settings import RunSettings
+    apn = opts["agents_per_node"]
+    if opts["nodes_per_process"] is None and isinstance(apn, int) and not isinstance(apn, bool):
+        apn = max(1, min(apn, params.n_agents))
+        opts["nodes_per_process"] = default_nodes_per_process(-(-params.n_agents // apn))
+    elif opts["nodes_per_process"] is None:
+        opts["nodes_per_process"] = 1
     kernel = params.resolved_kernel
     if opts["delivery"] is None:
         opts["delivery"] = "sums" if kernel == "grid" else "branches"
@@ -100,10 +107,15 @@ def run(args: argparse.Namespace) -> int:
             lost_agent_policy=opts["lost_agent_policy"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from None
-    layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    try:
+        layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     for key in ("out", "trajectory"):
         if opts[key]:
             common.check_writable(opts[key], f"--{key}")
+    from swarmdelay.memory import check_fits  # the network's history, the monitor's states
+    check_fits(params, settings.record_every, common.available_memory(), "swarm run")
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)

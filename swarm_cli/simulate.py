@@ -73,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
         common.check_writable(opts["out"], "--out")
     if opts["bag"]:
         common.check_writable(opts["bag"], "--bag")
+    from swarmdelay.memory import check_fits
+    check_fits(params, save_every, common.available_memory(), "swarm simulate")
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory

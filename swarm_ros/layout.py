@@ -7,6 +7,20 @@ import numpy as np
 
 from swarmdelay.errors import ParameterError
 
+#: Agent processes a layout gets by default at most: nodes are packed into processes
+#: beyond that (each process is a DDS participant, ~70 MB and seconds of discovery).
+DEFAULT_MAX_PROCESSES = 16
+#: Agent processes a run may have at most. A DDS domain has room for about 120
+#: participants per host (Fast DDS's port formula); the network, the monitor and the
+#: command's own tools need some of them.
+MAX_PROCESSES = 100
+
+
+def default_nodes_per_process(n_groups: int) -> int:
+    """Nodes per process when none is given: one, or as many as keep the agent processes
+    at ``DEFAULT_MAX_PROCESSES`` (e.g. N=150 one node per agent: 10 nodes in 15 processes)."""
+    return max(1, -(-n_groups // DEFAULT_MAX_PROCESSES))
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -22,6 +36,12 @@ class Layout:
             raise ParameterError("agents_per_node", self.agents_per_node, "must be an integer >= 1")
         if not isinstance(self.nodes_per_process, int) or self.nodes_per_process < 1:
             raise ParameterError("nodes_per_process", self.nodes_per_process, "must be an integer >= 1")
+        if len(self.processes()) > MAX_PROCESSES:
+            raise ParameterError("nodes_per_process", self.nodes_per_process,
+                                 f"{self.n_groups} agent nodes at {self.nodes_per_process} per process "
+                                 f"make {len(self.processes())} agent processes, more than the "
+                                 f"{MAX_PROCESSES} a DDS domain has room for on one host; use at least "
+                                 f"{-(-self.n_groups // MAX_PROCESSES)} nodes per process")
 
     @property
     def n_groups(self) -> int:

@@ -10,6 +10,37 @@ import numpy as np
 import pytest
 
 
+def test_memory_estimate_matches_the_real_arrays():
+    """The estimate's history and kept states are the bytes the simulator allocates."""
+    from swarmdelay import SwarmParams, Simulator
+    from swarmdelay.memory import check_fits, estimate
+    from swarmdelay.errors import ConfigError
+    p = SwarmParams(n_agents=300, t_end=0.5, tau=0.2)
+    sim = Simulator(p)
+    e = estimate(p, 5)
+    assert e.history == sim.network.history.nbytes
+    traj = sim.run(save_every=5)
+    kept = traj.positions.nbytes + traj.velocities.nbytes
+    series = traj.com.nbytes + traj.com_velocity.nbytes + traj.delayed_fraction.nbytes
+    assert e.states == kept + series
+    with pytest.raises(ConfigError, match="would need about"):
+        check_fits(p, 5, available=e.total - 1)
+    assert check_fits(p, 5, available=e.total).total == e.total
+
+
+def test_layouts_fit_a_dds_domain():
+    from swarm_ros.layout import DEFAULT_MAX_PROCESSES, MAX_PROCESSES, Layout, default_nodes_per_process
+    from swarmdelay.errors import ParameterError
+    for n in (2, 12, 150, 1000, 10_000):
+        lay = Layout(n, 1, default_nodes_per_process(n))
+        assert len(lay.processes()) <= DEFAULT_MAX_PROCESSES
+        assert sorted(g for p in lay.processes() for g in p) == list(range(n))
+    assert default_nodes_per_process(3) == 1     # small layouts keep one node per process
+    with pytest.raises(ParameterError, match="nodes_per_process=1"):
+        Layout(MAX_PROCESSES + 1, 1, 1)
+    assert len(Layout(MAX_PROCESSES, 1, 1).processes()) == MAX_PROCESSES
+
+
 def _run_json(swarm_cmd, *args, timeout=1800):
     proc = subprocess.run([*swarm_cmd, "run", *args, "--json", "-q"], capture_output=True,
                           text=True, timeout=timeout)

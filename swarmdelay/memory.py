@@ -1,0 +1,63 @@
+"""What a run needs in memory, estimated before anything big is allocated (pure).
+
+The big arrays, for N agents, m = tau/dt delay steps and S kept states:
+
+* the delay history (:class:`~swarmdelay.history.DelayBuffer`): positions and velocities
+  of the last m + 1 grid states, ``(m + 1) N 4`` doubles — 563 MB at N = 10^5 with the
+  paper's tau = 1.75, dt = 0.01;
+* the kept states of a run (``swarm simulate`` keeps every ``save_every``-th state,
+  the monitor of ``swarm run`` every ``record_every``-th): ``S N 4`` doubles, plus
+  5 doubles per step for the centre-of-mass series;
+* per stage, a few (N, 2) arrays and the grid kernel's bins: about 40 N doubles.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import ConfigError
+from .params import SwarmParams
+
+_D = 8  # bytes per double
+
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """Bytes a run needs: ``history``, ``states`` (kept states and series), ``work``."""
+
+    history: int
+    states: int
+    work: int
+
+    @property
+    def total(self) -> int:
+        return self.history + self.states + self.work
+
+    def describe(self) -> str:
+        return (f"about {_gb(self.total)} (delay history {_gb(self.history)}, kept states "
+                f"{_gb(self.states)}, working arrays {_gb(self.work)})")
+
+
+def _gb(b: int) -> str:
+    return f"{b / 1e9:.3g} GB" if b >= 1e8 else f"{b / 1e6:.3g} MB"
+
+
+def estimate(params: SwarmParams, keep_every: int) -> MemoryEstimate:
+    """Memory of a run of ``params`` that keeps every ``keep_every``-th state."""
+    n = params.n_agents
+    steps = params.n_steps
+    history = (params.delay_steps + 1) * n * 4 * _D
+    states = (steps // max(int(keep_every), 1) + 1) * n * 4 * _D + (steps + 1) * 5 * _D
+    return MemoryEstimate(history, states, 40 * n * _D)
+
+
+def check_fits(params: SwarmParams, keep_every: int, available: int | None,
+               what: str = "the run") -> MemoryEstimate:
+    """The estimate; raises :class:`ConfigError` (one line, with the estimate) when it
+    exceeds ``available`` bytes (``None``: unknown, not checked)."""
+    est = estimate(params, keep_every)
+    if available is not None and est.total > available:
+        raise ConfigError(f"{what} would need {est.describe()}, more than the {_gb(available)} "
+                          f"of memory available (n_agents={params.n_agents}, tau/dt="
+                          f"{params.delay_steps}, {params.n_steps} steps, keeping every "
+                          f"{keep_every}): use fewer agents, a shorter run or a larger save/record interval")
+    return est
