@@ -212,19 +212,19 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, star
 
 
 @njit(cache=True)
-def _query_serial(r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+def _query_serial(order, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
                   swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
-    for g in range(r_recv.shape[0]):
-        _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+    for k in range(r_recv.shape[0]):
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
              swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
 
 
 @njit(cache=True, parallel=True)
-def _query_parallel(r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
                     swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
     # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
-    for g in prange(r_recv.shape[0]):
-        _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
+    for k in prange(r_recv.shape[0]):
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
              swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
 
 
@@ -253,5 +253,11 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
     grid = _bin(r_delayed, r_now, float(points_per_cell))
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
-    query(r_recv, recv_idx, r_delayed, r_now, float(eps), *grid, attr, hsum)
+    # receivers in the order of their grid cell, so neighbours reuse the same rows from
+    # cache; each receiver's arithmetic is its own, so the order changes no bit
+    x0, y0, h, ncols, nrows = grid[:5]
+    cx = np.clip(((r_recv[:, 0] - x0) / h).astype(np.int64), 0, ncols - 1)
+    cy = np.clip(((r_recv[:, 1] - y0) / h).astype(np.int64), 0, nrows - 1)
+    order = np.argsort(cy * ncols + cx, kind="stable")
+    query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), *grid, attr, hsum)
     return out
