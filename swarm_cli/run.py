@@ -146,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
         stats_file = workdir / "network.json"
         launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
-                            network_args=["--stats", str(stats_file)], core_prefix=core_prefix,
+                            network_args=["--stats", str(stats_file), "--started", str(workdir / "started")],
+                            core_prefix=core_prefix,
                             agent_prefixes=agent_prefixes)
         import signal
         got = {}
@@ -159,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
         run_started = _time.time()
         try:
             launcher.start()
-            outcome = launcher.wait()
+            outcome = launcher.wait(startup_timeout=settings.startup_timeout,
+                                    started_file=workdir / "started")
         except KeyboardInterrupt:  # arrived while starting
             outcome = launcher.stop(interrupted=True)
         finally:
@@ -186,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
               "kernel": kernel, "delivery": settings.delivery, "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
-              "shm_files_removed": len(shm_removed),
+              "shm_files_removed": len(shm_removed), "startup_error": outcome.startup_failed or None,
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
     if "state" not in summary:
         result.setdefault("state", None)
@@ -200,6 +202,8 @@ def run(args: argparse.Namespace) -> int:
         if network.get("time_units_per_s"):
             print(f"  speed     {network['time_units_per_s']:.2f} time units per wall second "
                   f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
+    if outcome.startup_failed:
+        print(f"swarm run: {outcome.startup_failed}", file=sys.stderr)
     if code != 0:
         what = "interrupted" if outcome.interrupted else f"failed (exit {code})"
         print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"

@@ -21,10 +21,16 @@ def body(args: argparse.Namespace, ctx) -> int:
     executor.add_node(node)
     watch = ParentWatch()
 
+    marked = []
+
     def tick() -> None:
         watch.check()
         node.try_advance()      # start-up needs polling: matching raises no callback
         node.check_timeouts()
+        if args.started and node.started and not marked:  # tells the launcher we are stepping
+            from pathlib import Path
+            Path(args.started).touch()
+            marked.append(True)
 
     try:
         spin(executor, lambda: node.finished, tick, tick_period=0.1)
@@ -50,6 +56,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="swarm_network", description=__doc__)
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--stats", default=None, help="write the run's network statistics (JSON) here")
+    parser.add_argument("--started", default=None, help="create this file when stepping starts")
     return run_process("swarm_network", body, parser, argv)
 
 

@@ -21,6 +21,10 @@ from swarmdelay.params import SwarmParams
 from .layout import Layout
 
 EXIT_INTERRUPTED = 130
+EXIT_STARTUP = 3
+#: Seconds the launcher gives the network beyond its own start-up timeout before it
+#: stops the run itself (a network stuck in DDS never reaches its own timeout).
+STARTUP_GRACE = 30.0
 
 
 @dataclass
@@ -41,11 +45,14 @@ class RunOutcome:
     killed: list[str] = field(default_factory=list)
     wall_time: float = 0.0
     signal_exit: int | None = None   # 143 when stopped by SIGTERM
+    startup_failed: str = ""         # the launcher's own start-up timeout, when it fired
 
     @property
     def exit_code(self) -> int:
         if self.interrupted:
             return self.signal_exit or EXIT_INTERRUPTED
+        if self.startup_failed:
+            return EXIT_STARTUP
         if self.network_code is None:
             return 1
         if self.network_code != 0:
@@ -113,12 +120,27 @@ class Launcher:
     def child(self, name: str) -> Child | None:
         return next((c for c in self.children if c.name == name), None)
 
-    def wait(self, drain_timeout: float = 30.0) -> RunOutcome:
-        """Until the network has ended and the others followed (or were stopped)."""
+    def wait(self, drain_timeout: float = 30.0, startup_timeout: float | None = None,
+             started_file: Path | None = None) -> RunOutcome:
+        """Until the network has ended and the others followed (or were stopped).
+
+        With ``startup_timeout`` and ``started_file`` (which the network creates when it
+        starts stepping): if the file is not there ``startup_timeout + STARTUP_GRACE`` s
+        after the start, every child is stopped and the outcome says so (exit 3).
+        """
         net = self.child("network")
         try:
             # a lost monitor or agent process is the network's to notice (its step timeout)
             while net.popen.poll() is None:
+                waited = time.monotonic() - self.started
+                if (startup_timeout is not None and started_file is not None
+                        and waited > startup_timeout + STARTUP_GRACE and not Path(started_file).exists()):
+                    outcome = self.stop(interrupted=False)
+                    outcome.startup_failed = (
+                        f"start-up timed out: the network had not started stepping {waited:.0f} s "
+                        f"after the start; stopped every process ({', '.join(outcome.killed) or 'none'} "
+                        "had to be killed)")
+                    return outcome
                 time.sleep(0.05)
             net.returncode = net.popen.returncode
             deadline = time.monotonic() + drain_timeout

@@ -79,3 +79,40 @@ def test_n10000_batched_equals_simulator(swarm_cmd, tmp_path):
     args = ["--n-agents", "10000", "--t-end", "0.2", "--eps", "0.25", "--tau", "0.1"]
     res = _equal_runs(swarm_cmd, tmp_path, args)
     print(f"\nN=10000 batched, grid, sums: {res['network']['time_units_per_s']:.3f} time units per wall second")
+
+
+@pytest.mark.slow
+def test_stuck_network_at_startup_ends_the_run(swarm_cmd, tmp_path):
+    """A network process that never gets going (here: stopped with SIGSTOP right after it
+    was started) cannot reach its own start-up timeout; the launcher's backstop ends the
+    run (exit 3, saying so) and leaves no process behind."""
+    import os
+    import signal
+    import time
+
+    from swarm_ros.launcher import STARTUP_GRACE
+    from tests_support import children_of, cmd_of, wait_for
+    proc = subprocess.Popen([*swarm_cmd, "run", "--n-agents", "4", "--t-end", "1",
+                             "--startup-timeout", "2", "--json", "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        found = []
+
+        def all_started():  # monitor, network, one agent process
+            found[:] = children_of(proc.pid)
+            return len(found) >= 3
+        wait_for(all_started, 60, "the run's three processes")
+        kids = list(found)
+        os.kill(next(p for p in kids if cmd_of(p) == "swarm_network"), signal.SIGSTOP)
+        started = time.monotonic()
+        out, err = proc.communicate(timeout=2 + STARTUP_GRACE + 120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 3, err[-2000:]
+    assert time.monotonic() - started >= 2.0
+    summary = json.loads(out)
+    assert "start-up timed out" in summary["startup_error"] and "network" in summary["killed"]
+    assert "start-up timed out" in err
+    for pid in kids:  # every child ended (reaped by the launcher: no /proc entry left)
+        assert not os.path.exists(f"/proc/{pid}"), (pid, cmd_of(pid))
