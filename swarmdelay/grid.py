@@ -182,15 +182,10 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, star
             q2, q3 = start[base + ci1 + 1], start[base + ct1 + 1]
         else:
             q0, q1 = start[base + ct0], start[base + ct1 + 1]
-            q2, q3 = 0, 0
-        for q in range(q0, q1):
-            dx = px - sx[q]
-            dy = py - sy[q]
-            if not (dx * dx + dy * dy > eps2):
-                cnt += 1
-                wx += swx[q]
-                wy += swy[q]
-        for q in range(q2, q3):
+            q2, q3 = q1, q1
+        for q in range(q0, q3):  # the cut cells, left [q0, q1) and right [q2, q3), pair by pair
+            if q1 <= q < q2:
+                continue
             dx = px - sx[q]
             dy = py - sy[q]
             if not (dx * dx + dy * dy > eps2):

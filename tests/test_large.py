@@ -8,6 +8,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from test_scale import _run_json
 
 
 def test_memory_estimate_matches_the_real_arrays():
@@ -39,13 +40,6 @@ def test_layouts_fit_a_dds_domain():
     with pytest.raises(ParameterError, match="nodes_per_process=1"):
         Layout(MAX_PROCESSES + 1, 1, 1)
     assert len(Layout(MAX_PROCESSES, 1, 1).processes()) == MAX_PROCESSES
-
-
-def _run_json(swarm_cmd, *args, timeout=1800):
-    proc = subprocess.run([*swarm_cmd, "run", *args, "--json", "-q"], capture_output=True,
-                          text=True, timeout=timeout)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(proc.stdout)
 
 
 def _simulate_json(swarm_cmd, tmp_path, *args):
