@@ -108,7 +108,6 @@ class NetworkSide:
     def coupling(self, n: int, c: float, r_recv: np.ndarray, recv_idx: np.ndarray,
                  r_stage: np.ndarray):
         """Coupling sums (attr, rep, hsum) for receivers at stage time (n + c) dt."""
-        p = self.params
         r_del = np.ascontiguousarray(self.delayed_positions(n, c, r_stage))
         return self.coupling_from(r_recv, recv_idx, r_stage, r_del)
 

@@ -49,11 +49,11 @@ def _simulate_json(swarm_cmd, tmp_path, *args):
     return json.loads(proc.stdout), np.load(out)
 
 
-def _equal_runs(swarm_cmd, tmp_path, args, layout=()):
+def _equal_runs(swarm_cmd, tmp_path, args, layout=(), kernel="grid"):
     traj = tmp_path / "run.npz"
     res = _run_json(swarm_cmd, *args, *layout, "--record-every", "1", "--trajectory", str(traj))
     sim_summary, sim = _simulate_json(swarm_cmd, tmp_path, *args)
-    assert res["kernel"] == sim_summary["kernel"] == "grid"
+    assert res["kernel"] == sim_summary["kernel"] == kernel
     assert res["delivery"] == "sums"
     run = np.load(traj)
     assert run["positions"].shape == sim["positions"].shape
@@ -66,6 +66,13 @@ def test_n2000_sums_delivery_equals_simulator(swarm_cmd, tmp_path):
     args = ["--n-agents", "2000", "--t-end", "0.3", "--eps", "0.25", "--tau", "0.1"]
     res = _equal_runs(swarm_cmd, tmp_path, args, ("--agents-per-node", "500", "--nodes-per-process", "2"))
     print(f"\nN=2000 grid, sums: {res['network']['time_units_per_s']:.3f} time units per wall second")
+
+
+def test_sums_delivery_per_agent_with_pairwise_kernel_and_repulsion(swarm_cmd, tmp_path):
+    """Delivery "sums" is not tied to the grid: one node per agent, pairwise kernel, repulsion."""
+    args = ["--n-agents", "12", "--t-end", "1", "--eps", "0.3", "--tau", "0.2", "--c-r", "0.05",
+            "--kernel", "pairwise"]
+    _equal_runs(swarm_cmd, tmp_path, args, ("--per-agent", "--delivery", "sums"), kernel="pairwise")
 
 
 @pytest.mark.slow
