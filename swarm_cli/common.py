@@ -40,6 +40,7 @@ PARAM_HELP = {
     "init_speed": "largest initial speed of the disc condition",
     "init_file": ".npz with positions, velocities (initial=file)",
     "init_noise": "std of a seeded Gaussian kick added to the initial state",
+    "kernel": "coupling-sum kernel: auto|pairwise|grid (grid: exact, sharp H only)",
 }
 
 # the network group (swarmdelay.network.NetworkParams): flag dest -> (type, help)
@@ -223,6 +224,17 @@ def emit_json(summary: dict[str, Any], stream=None) -> None:
     json.dump(to_jsonable(summary), stream, indent=2, sort_keys=False, allow_nan=False)
     stream.write("\n")
     stream.flush()
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now (Linux MemAvailable), None where unknown."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def log(msg: str, quiet: bool = False) -> None:

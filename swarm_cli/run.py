@@ -12,8 +12,8 @@ from pathlib import Path
 from . import common
 
 OPTIONS = {
-    "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": 1,
-    "record_every": 10, "delivery": "branches", "step_timeout": 10.0, "startup_timeout": 60.0,
+    "out": None, "trajectory": None, "agents_per_node": None, "nodes_per_process": None,
+    "record_every": 10, "delivery": None, "step_timeout": 10.0, "startup_timeout": 60.0,
     "lost_agent_policy": "abort", "transient": None, "domain_id": None,
     "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
     "core_netns": None, "agent_netns": None, "transport": None,
@@ -37,12 +37,15 @@ def register(sub) -> None:
                    help="agents per agent node (default: all in one node; 1 = one node per agent)")
     g.add_argument("--per-agent", action="store_true", help="one node per agent (same as --agents-per-node 1)")
     g.add_argument("--nodes-per-process", dest="nodes_per_process", type=int, default=None, metavar="P",
-                   help="agent nodes per agent process (default 1)")
+                   help="agent nodes per agent process (default 1, or as many as keep the agent "
+                        "processes at 16; more than 100 processes are refused)")
     g.add_argument("--record-every", dest="record_every", type=int, default=None, metavar="K",
                    help="record the whole swarm every K steps (default 10, like --save-every)")
-    g.add_argument("--delivery", choices=("branches", "positions"), default=None,
-                   help="what the network sends: which version of each sender (default), or the "
-                        "delivered positions themselves (13x more bytes at N=150)")
+    g.add_argument("--delivery", choices=("branches", "positions", "sums"), default=None,
+                   help="what the network sends: which version of each sender (default with the "
+                        "pairwise kernel), the delivered positions themselves (13x more bytes at "
+                        "N=150), or each receiver's coupling sums (O(N) bytes; default and only "
+                        "mode with the grid kernel)")
     g.add_argument("--step-timeout", dest="step_timeout", type=float, default=None, metavar="S",
                    help="seconds a step may take before the run ends naming the missing agents (default 10)")
     g.add_argument("--startup-timeout", dest="startup_timeout", type=float, default=None, metavar="S",
@@ -82,8 +85,20 @@ def run(args: argparse.Namespace) -> int:
         opts["agents_per_node"] = 1
     if opts["agents_per_node"] is None:
         opts["agents_per_node"] = params.n_agents
-    from swarm_ros.layout import Layout
+    from swarm_ros.layout import Layout, default_nodes_per_process
     from swarm_ros.settings import RunSettings
+    apn = opts["agents_per_node"]
+    if opts["nodes_per_process"] is None and isinstance(apn, int) and not isinstance(apn, bool):
+        apn = max(1, min(apn, params.n_agents))
+        opts["nodes_per_process"] = default_nodes_per_process(-(-params.n_agents // apn))
+    elif opts["nodes_per_process"] is None:
+        opts["nodes_per_process"] = 1
+    kernel = params.resolved_kernel
+    if opts["delivery"] is None:
+        opts["delivery"] = "sums" if kernel == "grid" else "branches"
+    elif kernel == "grid" and opts["delivery"] != "sums":
+        raise ConfigError(f"invalid delivery={opts['delivery']!r}: the grid kernel runs in the network, "
+                          "so it needs delivery 'sums' (or use --kernel pairwise)")
     try:
         settings = RunSettings(
             run_id=random.SystemRandom().randrange(1, 2**31),
@@ -94,13 +109,18 @@ def run(args: argparse.Namespace) -> int:
             lost_agent_policy=opts["lost_agent_policy"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from None
-    layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    try:
+        layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     from swarm_monitor.live import live_from_args
     live_address = live_from_args(args, params)  # before any child process starts
     if opts["out"]:
         common.check_bag_writable(opts["out"], "--out")
     if opts["trajectory"]:
         common.check_writable(opts["trajectory"], "--trajectory")
+    from swarmdelay.memory import check_fits  # the network's history, the monitor's states
+    check_fits(params, settings.record_every, common.available_memory(), "swarm run")
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)
@@ -136,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
         stats_file = workdir / "network.json"
         launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
-                            network_args=["--stats", str(stats_file)], core_prefix=core_prefix,
+                            network_args=["--stats", str(stats_file), "--started", str(workdir / "started")],
+                            core_prefix=core_prefix,
                             agent_prefixes=agent_prefixes)
         import signal
         got = {}
@@ -149,7 +170,8 @@ def run(args: argparse.Namespace) -> int:
         run_started = _time.time()
         try:
             launcher.start()
-            outcome = launcher.wait()
+            outcome = launcher.wait(startup_timeout=settings.startup_timeout,
+                                    started_file=workdir / "started")
         except KeyboardInterrupt:  # arrived while starting
             outcome = launcher.stop(interrupted=True)
         finally:
@@ -174,9 +196,9 @@ def run(args: argparse.Namespace) -> int:
         code = bad[0] if bad else 0
     result = {"command": "run", "success": code == 0, "exit_code": code,
               "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
-              "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
+              "kernel": kernel, "delivery": settings.delivery, "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
-              "shm_files_removed": len(shm_removed),
+              "shm_files_removed": len(shm_removed), "startup_error": outcome.startup_failed or None,
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
     if "state" not in summary:
         result.setdefault("state", None)
@@ -190,6 +212,8 @@ def run(args: argparse.Namespace) -> int:
         if network.get("time_units_per_s"):
             print(f"  speed     {network['time_units_per_s']:.2f} time units per wall second "
                   f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
+    if outcome.startup_failed:
+        print(f"swarm run: {outcome.startup_failed}", file=sys.stderr)
     if code != 0:
         what = "interrupted" if outcome.interrupted else f"failed (exit {code})"
         print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"

@@ -31,6 +31,10 @@ swarms having range dependent communication delay"):
 ``network``             the network model group (:class:`~swarmdelay.network.NetworkParams`:
                         model, width, max_hops, loss_prob, jitter_steps); its random
                         draws are keyed by ``seed``
+``kernel``              how the coupling sums are computed: ``"pairwise"`` (O(N^2),
+                        the reference), ``"grid"`` (sharp H only, exact, see
+                        :mod:`swarmdelay.grid`) or ``"auto"`` (the grid for sharp H
+                        without repulsion from ``GRID_MIN_AGENTS`` agents on)
 ======================  ==========================================================
 
 Initial history: the swarm is taken to have sat still at its initial positions for all
@@ -49,6 +53,11 @@ from .validate import choice, integer, real
 INTEGRATORS = ("euler", "heun", "rk4")
 INITIAL_KINDS = ("disc", "ring", "collapsed", "file")
 REPULSION_SCALINGS = ("none", "per_n")
+KERNELS = ("auto", "pairwise", "grid")
+#: ``kernel="auto"`` uses the grid from this many agents on (measured cross-over,
+#: ``scripts/bench``); it is a field of the run record, since the kernels agree to
+#: rounding, not to the bit.
+GRID_MIN_AGENTS = 400
 
 #: Relative tolerance for "tau is a whole number of steps".
 _STEP_TOL = 1e-9
@@ -96,6 +105,7 @@ class SwarmParams:
     init_file: str | None = None
     init_noise: float = 0.0
     network: NetworkParams = NetworkParams()
+    kernel: str = "auto"
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -129,6 +139,14 @@ class SwarmParams:
             raise ParameterError("k", "sharp", "network=smooth needs a steepness k > 0")
         if model is not None and model != "smooth" and self.k is not None:
             raise ParameterError("k", self.k, f"is a parameter of network=smooth, not of {model}")
+        choice("kernel", self.kernel, KERNELS)
+        if self.kernel == "grid" and self.k is not None:
+            raise ParameterError("kernel", "grid", f"needs the sharp H (k=sharp), not k={self.k:g}: "
+                                 "the smooth H has no compact support and stays pairwise")
+        if self.kernel == "grid" and self.per_pair_network:
+            raise ParameterError("kernel", "grid", f"needs the step network model, not "
+                                 f"{self.network_model} with loss/jitter: those decide per pair "
+                                 "and stay pairwise")
         steps = self.tau / self.dt
         if abs(steps - round(steps)) > _STEP_TOL * max(1.0, steps):
             raise ParameterError(
@@ -164,6 +182,25 @@ class SwarmParams:
     def network_model(self) -> str:
         """The network model in force: ``network.model``, or step/smooth from ``k``."""
         return self.network.model or ("step" if self.k is None else "smooth")
+
+    @property
+    def resolved_kernel(self) -> str:
+        """The kernel that runs: ``kernel`` itself, or for ``"auto"`` the grid when H is
+        sharp, there is no repulsion, no per-pair network model (stochastic, multihop,
+        loss, jitter) and N >= ``GRID_MIN_AGENTS``, else pairwise."""
+        if self.kernel != "auto":
+            return self.kernel
+        if (self.k is None and self.c_r == 0.0 and self.n_agents >= GRID_MIN_AGENTS
+                and not self.per_pair_network):
+            return "grid"
+        return "pairwise"
+
+    @property
+    def per_pair_network(self) -> bool:
+        """True when a network model decides per pair and message (stochastic, multihop,
+        loss or jitter), which only the pairwise delivery implements."""
+        net = self.network
+        return net.model in ("stochastic", "multihop") or net.loss_prob > 0.0 or net.jitter_steps > 0
 
     @property
     def a_eff(self) -> float:

@@ -22,6 +22,7 @@ import numpy as np
 
 from .history import DelayBuffer
 from .integrators import TABLEAUX, combine, stage_state
+from .grid import grid_coupling_sums
 from .kernels import agent_sums_from_positions, coupling_sums
 from .model import acceleration, kappa_array
 from .network import NetworkModel, NetworkStats, history_steps, positions_path
@@ -100,6 +101,9 @@ class NetworkSide:
         #: the network model when delivery is per pair positions (stochastic, multihop,
         #: loss, jitter); None for the historical h_ij path (step, smooth)
         self.model = NetworkModel(params, positions) if positions_path(params) else None
+        #: "pairwise" or "grid" (params.resolved_kernel): the sums' kernel
+        self.kernel = params.resolved_kernel
+        self._sums = grid_coupling_sums if self.kernel == "grid" else coupling_sums
 
     def delayed_positions(self, n: int, c: float, r_stage: np.ndarray) -> np.ndarray:
         """r_j((n + c) dt - tau) for all j; the stage positions themselves when tau = 0."""
@@ -110,11 +114,16 @@ class NetworkSide:
     def coupling(self, n: int, c: float, r_recv: np.ndarray, recv_idx: np.ndarray,
                  r_stage: np.ndarray):
         """Coupling sums (attr, rep, hsum) for receivers at stage time (n + c) dt."""
-        p = self.params
         r_del = np.ascontiguousarray(self.delayed_positions(n, c, r_stage))
-        out = coupling_sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
-                            r_del, p.eps, p.k, p.l_r, self.with_repulsion)
-        return out
+        return self.coupling_from(r_recv, recv_idx, r_stage, r_del)
+
+    def coupling_from(self, r_recv: np.ndarray, recv_idx: np.ndarray, r_stage: np.ndarray,
+                      r_del: np.ndarray):
+        """Coupling sums (attr, rep, hsum) with the run's kernel, from given stage and
+        delayed positions of the senders (the network node's delivery mode "sums")."""
+        p = self.params
+        return self._sums(np.ascontiguousarray(r_recv), recv_idx, np.ascontiguousarray(r_stage),
+                          np.ascontiguousarray(r_del), p.eps, p.k, p.l_r, self.with_repulsion)
 
     def deliver(self, n: int, c: float, r_recv: np.ndarray, recv_idx: np.ndarray,
                 r_stage: np.ndarray) -> tuple[np.ndarray, NetworkStats]:

@@ -28,6 +28,7 @@
     network.max_hops: 0
     network.loss_prob: 0.0
     network.jitter_steps: 0
+    kernel: auto
     run_id: 0
     agents_per_node: 150
     nodes_per_process: 1
