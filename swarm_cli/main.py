@@ -13,7 +13,7 @@ import importlib
 import sys
 
 #: subcommand modules, in the order ``swarm --help`` lists them
-SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video", "meanfield")
+SUBCOMMANDS = ("simulate", "run", "monitor", "replay", "analyze", "info", "video", "meanfield", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):
