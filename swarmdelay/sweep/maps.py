@@ -1,0 +1,283 @@
+"""Maps of a sweep, as Attractors.jl reports a global continuation: per parameter point, the
+fraction of seeds (random starts) that end in each label, labels matched across points by
+name (the classifier's ``dynamics``: rest, periodic, quasi-periodic, ...). The table is
+data (:func:`basin_fractions`); the figures read it and never recompute.
+
+Figures (matplotlib, Agg; PNG written under a temporary name, then renamed):
+
+* ``state_map``   2-D sweeps: the majority label per cell (one colour per label) with the
+  majority's fraction written in the cell.
+* ``fractions``   1-D sweeps: the stacked fractions of each label against the parameter
+  (the basins-fraction plot).
+* ``com``         the CoM-velocity amplitude (``com_amplitude``) and f2/f1 of every run
+  against the parameter, medians joined.
+
+Mean-field special points (``swarm meanfield branch --json`` or ``locus --json``) are drawn
+where the axes match: as vertical lines when the x field is one of the point's coordinates
+and its other coordinates (a, tau, eps) equal the sweep's fixed values, as markers on a
+2-D map when both axes are coordinates of the point.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import Counter
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from ..errors import ConfigError, DataError
+from ..params import PARAM_FIELDS
+
+#: colours of the classifier's dynamics labels (others get the next free colour)
+LABEL_COLORS = {"rest": "#4c72b0", "periodic": "#55a868", "locked": "#8172b2",
+                "quasi-periodic": "#dd8452", "unresolved": "#937860", "translating": "#c44e52",
+                "error": "#222222", "timeout": "#999999"}
+_SPARE = ["#da8bc3", "#8c8c8c", "#ccb974", "#64b5cd"]
+#: mean-field coordinates that must equal the sweep's fixed values for an overlay
+MF_COORDS = ("a", "tau", "eps")
+
+
+def _rows(table) -> list[dict]:
+    return table.to_pylist() if hasattr(table, "to_pylist") else list(table)
+
+
+def varying_fields(rows: list[dict]) -> list[str]:
+    """Parameter fields (not the seed) that take more than one value in ``rows``."""
+    out = []
+    for f in PARAM_FIELDS:
+        if f == "seed":
+            continue
+        if len({json.dumps(r.get(f)) for r in rows}) > 1:
+            out.append(f)
+    return out
+
+
+def label_of(row: dict) -> str:
+    """The basin label of a run: its dynamics, or its status when it did not finish."""
+    return row["dynamics"] if row["status"] == "ok" else row["status"]
+
+
+def basin_fractions(table, x: str, y: str | None = None) -> list[dict[str, Any]]:
+    """One entry per (x[, y]) point: run count, count and fraction per label, the majority
+    label and its fraction, and the CoM amplitude / f2/f1 medians of the finished runs.
+
+    Raises ConfigError when the sweep varies a field that is neither x nor y.
+    """
+    rows = _rows(table)
+    if not rows:
+        raise DataError("the sweep holds no rows")
+    for f in (x, y):
+        if f is not None and f not in PARAM_FIELDS:
+            raise ConfigError(f"unknown field {f!r}; fields: {', '.join(PARAM_FIELDS)}")
+    other = [f for f in varying_fields(rows) if f not in (x, y)]
+    if other:
+        raise ConfigError(f"the sweep also varies {other[0]!r}: put it on --x or --y")
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r[x], r[y]) if y else (r[x],), []).append(r)
+    out = []
+    for point in sorted(groups, key=lambda p: tuple(-math.inf if v is None else v for v in p)):
+        rs = groups[point]
+        counts = Counter(label_of(r) for r in rs)
+        n = len(rs)
+        major, n_major = max(sorted(counts.items()), key=lambda kv: kv[1])
+        ok = [r for r in rs if r["status"] == "ok"]
+        amp = [r["com_amplitude"] for r in ok if r["com_amplitude"] is not None]
+        ratio = [r["f2"] / r["f1"] for r in ok if r["f2"] is not None and r["f1"]]
+        entry = {x: point[0], "n_runs": n, "counts": dict(sorted(counts.items())),
+                 "fractions": {k: v / n for k, v in sorted(counts.items())},
+                 "majority": major, "majority_fraction": n_major / n,
+                 "com_amplitude_median": float(np.median(amp)) if amp else None,
+                 "com_amplitude_min": min(amp) if amp else None,
+                 "com_amplitude_max": max(amp) if amp else None,
+                 "f2_over_f1_median": float(np.median(ratio)) if ratio else None,
+                 "n_with_f2": len(ratio)}
+        if y:
+            entry[y] = point[1]
+        out.append(entry)
+    return out
+
+
+def load_meanfield_points(path: str | Path) -> list[dict[str, Any]]:
+    """Special points of a ``swarm meanfield branch --json`` or ``locus --json`` file, each
+    with its kind, the coordinates a, tau, eps (and k) and the source file's name."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataError(f"mean-field file {str(path)!r}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise DataError(f"mean-field file {str(path)!r}: not JSON ({exc})") from None
+    cmd = data.get("command") if isinstance(data, dict) else None
+    pts: list[dict] = []
+    if cmd == "meanfield branch":
+        for res in data.get("results", []):
+            for sp in res.get("special_points", []):
+                pts.append({"a": data.get("a"), "eps": res.get("eps"), "k": data.get("k"), **sp})
+    elif cmd == "meanfield locus":
+        for c in data.get("curves", []):
+            for p in c.get("points", []):
+                pts.append({"kind": c.get("kind"), "eps": c.get("eps"), "k": c.get("k"), **p})
+    else:
+        raise DataError(f"mean-field file {str(path)!r}: not the JSON of 'swarm meanfield branch' or 'locus'")
+    for p in pts:
+        p["source"] = path.name
+    return pts
+
+
+def _fixed_values(rows: list[dict]) -> dict[str, Any]:
+    return {f: rows[0][f] for f in MF_COORDS if len({r[f] for r in rows}) == 1}
+
+
+def matching_points(points: Iterable[dict], fixed: dict[str, Any], axes: tuple[str, ...],
+                    rtol: float = 1e-6) -> list[dict]:
+    """Mean-field points that have every axis as a coordinate and whose other coordinates
+    equal the sweep's fixed values (relative tolerance ``rtol``)."""
+    out = []
+    for p in points:
+        if any(p.get(a) is None for a in axes):
+            continue
+        if all(p.get(f) is None or math.isclose(p[f], v, rel_tol=rtol, abs_tol=1e-12)
+               for f, v in fixed.items() if f not in axes):
+            out.append(p)
+    return out
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _colors(labels: Iterable[str]) -> dict[str, str]:
+    spare = iter(_SPARE * 4)
+    return {lab: LABEL_COLORS.get(lab) or next(spare) for lab in labels}
+
+
+def _save(fig, path: Path) -> str:
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    os.replace(tmp, path)
+    _plt().close(fig)
+    return str(path)
+
+
+def _title(rows: list[dict], axes: tuple[str, ...]) -> str:
+    r = rows[0]
+    fixed = [f"{f}={r[f]:g}" for f in ("n_agents", "a", "tau", "eps", "t_end") if f not in axes
+             and len({q[f] for q in rows}) == 1]
+    seeds = len({q["seed"] for q in rows})
+    return ", ".join(fixed) + f"; {seeds} seeds"
+
+
+def _overlay_lines(ax, pts: list[dict], x: str) -> None:
+    seen = set()
+    for p in pts:
+        lab = f"mean field: {p.get('kind')}" + (f" ({p['source']})" if p.get("source") else "")
+        ax.axvline(p[x], color="k", ls=":", lw=1.2, label=None if lab in seen else lab)
+        seen.add(lab)
+
+
+def plot_sweep(table, x: str, y: str | None, out_dir: str | Path,
+               meanfield: list[dict] | None = None, stem: str = "sweep") -> dict[str, Any]:
+    """Write the figures of a sweep into ``out_dir``; returns the fraction table, the figure
+    paths, the overlaid mean-field points and printable table lines."""
+    plt = _plt()
+    rows = _rows(table)
+    fr = basin_fractions(rows, x, y)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    labels = sorted({lab for e in fr for lab in e["counts"]})
+    colors = _colors(labels)
+    axes = (x, y) if y else (x,)
+    title = _title(rows, axes)
+    mf = matching_points(meanfield or [], _fixed_values(rows), axes)
+    plots = []
+    if y:
+        xs = sorted({e[x] for e in fr})
+        ys = sorted({e[y] for e in fr})
+        idx = {lab: i for i, lab in enumerate(labels)}
+        grid = np.full((len(ys), len(xs)), np.nan)
+        frac = np.full((len(ys), len(xs)), np.nan)
+        for e in fr:
+            i, j = ys.index(e[y]), xs.index(e[x])
+            grid[i, j] = idx[e["majority"]]
+            frac[i, j] = e["majority_fraction"]
+        from matplotlib.colors import ListedColormap
+        from matplotlib.patches import Patch
+        fig, ax = plt.subplots(figsize=(1.0 + 0.6 * len(xs), 1.2 + 0.45 * len(ys)), constrained_layout=True)
+        ax.imshow(grid, origin="lower", aspect="auto", cmap=ListedColormap([colors[l] for l in labels]),
+                  vmin=-0.5, vmax=len(labels) - 0.5, interpolation="nearest")
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                if np.isfinite(frac[i, j]):
+                    ax.text(j, i, f"{frac[i, j]:.0%}", ha="center", va="center", fontsize=7, color="w")
+        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs], rotation=90)
+        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
+        ax.set_xlabel(x), ax.set_ylabel(y)
+        for p in mf:
+            ax.plot(np.interp(p[x], xs, range(len(xs))), np.interp(p[y], ys, range(len(ys))),
+                    "kx", ms=6)
+        handles = [Patch(color=colors[l], label=l) for l in labels]
+        if mf:
+            handles.append(plt.Line2D([], [], color="k", marker="x", ls="", label="mean-field special points"))
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
+        ax.set_title(f"majority dynamics (cell: its fraction)\n{title}", fontsize=9)
+        plots.append(_save(fig, out_dir / f"{stem}_state_map_{x}_{y}.png"))
+    else:
+        xs = np.array([e[x] for e in fr], float)
+        fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
+        ax.stackplot(xs, *[[e["fractions"].get(l, 0.0) for e in fr] for l in labels],
+                     labels=labels, colors=[colors[l] for l in labels], step=None)
+        _overlay_lines(ax, mf, x)
+        ax.set_xlim(xs.min(), xs.max()) if len(xs) > 1 else None
+        ax.set_ylim(0, 1)
+        ax.set_xlabel(x), ax.set_ylabel("fraction of seeds")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
+        ax.set_title(f"basin fractions by dynamics\n{title}", fontsize=9)
+        plots.append(_save(fig, out_dir / f"{stem}_fractions_{x}.png"))
+    # CoM amplitude and f2/f1 against x (one series per y value)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, constrained_layout=True)
+    series = sorted({r[y] for r in rows}) if y else [None]
+    for s in series:
+        rs = [r for r in rows if r["status"] == "ok" and (y is None or r[y] == s)]
+        lab = None if y is None else f"{y}={s:g}"
+        pts = [(r[x], r["com_amplitude"]) for r in rs if r["com_amplitude"] is not None]
+        sc = a1.scatter(*zip(*pts), s=10, alpha=0.6, label=lab) if pts else None
+        med = [(e[x], e["com_amplitude_median"]) for e in fr if (y is None or e[y] == s)
+               and e["com_amplitude_median"] is not None]
+        if med:
+            a1.plot(*zip(*med), "-", lw=1, color=None if sc is None else sc.get_facecolor()[0])
+        rp = [(r[x], r["f2"] / r["f1"]) for r in rs if r["f2"] is not None and r["f1"]]
+        if rp:
+            a2.scatter(*zip(*rp), s=10, alpha=0.6, label=lab)
+    for ax_ in (a1, a2):
+        _overlay_lines(ax_, mf if not y else [], x)
+    amp_mf = [p for p in mf if p.get("amplitude") is not None and not y]
+    a1.set_yscale("log")
+    a1.set_ylabel("CoM amplitude")
+    a2.set_ylabel("f2 / f1 (CoM)")
+    a2.set_xlabel(x)
+    a1.set_title(f"centre of mass, every finished run (line: median)\n{title}", fontsize=9)
+    if y or mf or amp_mf:
+        a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1))
+    plots.append(_save(fig, out_dir / f"{stem}_com_{x}.png"))
+    lines = [format_fraction_row(e, x, y) for e in fr]
+    return {"x": x, "y": y, "fractions": fr, "plots": plots, "meanfield_points": mf, "table_lines": lines}
+
+
+def format_fraction_row(e: dict, x: str, y: str | None = None) -> str:
+    where = f"{x}={e[x]:<8g}" + (f" {y}={e[y]:<8g}" if y else "")
+    fr = ", ".join(f"{k} {v}/{e['n_runs']}" for k, v in e["counts"].items())
+    amp = e["com_amplitude_median"]
+    ratio = e["f2_over_f1_median"]
+    return (f"{where} {fr:<45s} CoM amplitude median {'-' if amp is None else f'{amp:.3g}'}"
+            f"  f2/f1 median {'-' if ratio is None else f'{ratio:.3f}'} ({e['n_with_f2']} runs)")
+
+
+__all__ = ["basin_fractions", "plot_sweep", "load_meanfield_points", "matching_points",
+           "varying_fields", "label_of", "format_fraction_row"]
