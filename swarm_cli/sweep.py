@@ -104,8 +104,6 @@ def run(args: argparse.Namespace) -> int:
                   f"estimated {cpu_s:.1f} CPU s{wall}")
         return 0
     from swarmdelay.sweep.engine import run_sweep
-    common.log(f"sweep: {len(runs)} runs ({len(todo)} to run) -> {store.path}; estimated "
-               f"{cpu_s:.0f} CPU s", args.quiet)
     res = run_sweep(runs, store, transient=opts["transient"], run_timeout=opts["run_timeout"],
                     workers=workers, scheduler=opts["scheduler"], threads=opts["worker_threads"] or 1,
                     force=args.force, progress=not args.quiet)

@@ -57,6 +57,18 @@ CASES = [
     ("replay: not an MCAP file", ["replay", "{d}/text.mcap"], "not an MCAP"),
     ("video: missing input", ["video", "{d}/nope.mcap", "{out}.gif"], "nope.mcap"),
     ("monitor: parameters from a non-bag", ["monitor", "--params-from", "{d}/text.mcap"], "not an MCAP"),
+    ("sweep: unknown grid field", ["sweep", "--grid", "epsilon=0.1,0.2", "--out", "{out}"], "'epsilon'"),
+    ("sweep: empty range", ["sweep", "--grid", "eps=0.1:0.5:0", "--out", "{out}"], "empty range"),
+    ("sweep: lo == hi range", ["sweep", "--grid", "eps=0.3:0.3:4", "--out", "{out}"], "empty range"),
+    ("sweep: non-numeric grid value", ["sweep", "--grid", "eps=0.1,abc", "--out", "{out}"], "eps='abc'"),
+    ("sweep: non-numeric range end", ["sweep", "--grid", "tau=1:x:3", "--out", "{out}"], "tau='x'"),
+    ("sweep: field that cannot be gridded", ["sweep", "--grid", "init_file=a.npz,b.npz", "--out", "{out}"], "'init_file' cannot be gridded"),
+    ("sweep: seed on a grid", ["sweep", "--grid", "seed=1,2", "--out", "{out}"], "--seeds"),
+    ("sweep: bad seeds", ["sweep", "--seeds", "0-x", "--out", "{out}"], "'0-x'"),
+    ("sweep: grid point the model rejects", ["sweep", "--grid", "tau=1.0,1.755", "--out", "{out}"], "tau=1.755"),
+    ("sweep: out under a regular file", ["sweep", "--out", "{d}/text.txt/s.parquet"], "is a file, not a directory"),
+    ("sweep: unreachable scheduler", ["sweep", "--n-agents", "5", "--t-end", "1", "--scheduler", "tcp://127.0.0.1:9", "--out", "{out}"], "tcp://127.0.0.1:9"),
+    ("sweep plot: not a sweep", ["sweep", "plot", "{d}/text.mcap", "--x", "eps", "--plots", "{out}"], "text.mcap"),
 ]
 
 
