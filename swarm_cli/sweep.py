@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
 from . import common
@@ -104,9 +105,16 @@ def run(args: argparse.Namespace) -> int:
                   f"estimated {cpu_s:.1f} CPU s{wall}")
         return 0
     from swarmdelay.sweep.engine import run_sweep
-    res = run_sweep(runs, store, transient=opts["transient"], run_timeout=opts["run_timeout"],
-                    workers=workers, scheduler=opts["scheduler"], threads=opts["worker_threads"] or 1,
-                    force=args.force, progress=not args.quiet)
+    previous = signal.signal(signal.SIGTERM, _terminate)  # SIGTERM stops as cleanly as Ctrl-C
+    try:
+        res = run_sweep(runs, store, transient=opts["transient"], run_timeout=opts["run_timeout"],
+                        workers=workers, scheduler=opts["scheduler"], threads=opts["worker_threads"] or 1,
+                        force=args.force, progress=not args.quiet)
+    except _Terminated:
+        print("swarm sweep: terminated (finished runs kept)", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     out = {"command": "sweep", "axes": axes, "seeds": list(spec.seeds), **res.to_dict()}
     if args.json:
         common.emit_json(out)
@@ -115,6 +123,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"sweep: {res.n_written} runs written ({counts}), {res.n_skipped} already there; "
               f"{res.wall_time_s:.1f} s on {res.n_workers} workers -> {store.path}")
     return 0
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the sweep is waiting so that it stops like on Ctrl-C."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated()
 
 
 def resolve_sweep(args: argparse.Namespace):
