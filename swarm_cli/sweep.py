@@ -182,11 +182,12 @@ def run_plot(args: argparse.Namespace) -> int:
     if not args.x:
         raise ConfigError("swarm sweep plot needs --x FIELD")
     plots = common.check_output_dir(args.plots or "sweep_plots", "--plots")
-    from swarmdelay.sweep.maps import load_meanfield_points, plot_sweep
+    from swarmdelay.sweep.maps import load_meanfield_curves, load_meanfield_points, plot_sweep
     from swarmdelay.sweep.store import read_sweep
     table = read_sweep(args.plot_input[0])
     mf = [pt for path in args.meanfield for pt in load_meanfield_points(path)]
-    out = plot_sweep(table, args.x, args.y, plots, meanfield=mf)
+    curves = [c for path in args.meanfield for c in load_meanfield_curves(path)]
+    out = plot_sweep(table, args.x, args.y, plots, meanfield=mf, curves=curves)
     if args.json:
         common.emit_json({"command": "sweep plot", **out})
     else:

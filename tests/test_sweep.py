@@ -108,13 +108,13 @@ def _row(eps, tau, seed, dyn, amp=0.1, f1=0.3, f2=None, status="ok"):
 def test_basin_fractions_by_hand():
     rows = ([_row(0.1, 1.75, s, "rest", amp=1e-5) for s in range(4)]
             + [_row(0.5, 1.75, s, "periodic", amp=0.2) for s in range(3)]
-            + [_row(0.5, 1.75, s, "quasi-periodic", amp=0.05, f2=0.06) for s in range(3, 9)]
+            + [_row(0.5, 1.75, s, "quasi_periodic", amp=0.05, f2=0.06) for s in range(3, 9)]
             + [_row(0.5, 1.75, 9, None, status="error")])
     fr = basin_fractions(rows, "eps")
     assert [e["eps"] for e in fr] == [0.1, 0.5]
     assert fr[0]["fractions"] == {"rest": 1.0} and fr[0]["majority"] == "rest"
-    assert fr[1]["counts"] == {"error": 1, "periodic": 3, "quasi-periodic": 6}
-    assert fr[1]["majority"] == "quasi-periodic" and fr[1]["majority_fraction"] == 0.6
+    assert fr[1]["counts"] == {"error": 1, "periodic": 3, "quasi_periodic": 6}
+    assert fr[1]["majority"] == "quasi_periodic" and fr[1]["majority_fraction"] == 0.6
     assert fr[1]["com_amplitude_median"] == 0.05 and fr[1]["f2_over_f1_median"] == pytest.approx(0.2)
     with pytest.raises(ConfigError, match="'tau'"):
         basin_fractions(rows + [_row(0.1, 2.0, 0, "rest")], "eps")
@@ -128,7 +128,7 @@ def test_meanfield_overlay_and_figures(tmp_path):
     pts = load_meanfield_points(tmp_path / "b.json")
     assert [p["tau"] for p in matching_points(pts, {"a": 2.0, "eps": 0.25}, ("tau",))] == [1.5]
     assert matching_points(pts, {"a": 1.0, "eps": 0.25}, ("tau",)) == []
-    rows = [_row(0.25, tau, s, "rest" if tau < 1.5 else "quasi-periodic", f2=0.05)
+    rows = [_row(0.25, tau, s, "rest" if tau < 1.5 else "quasi_periodic", f2=0.05)
             for tau in (1.0, 1.25, 1.75, 2.0) for s in range(3)]
     out = plot_sweep(rows, "tau", None, tmp_path / "figs", meanfield=pts)
     assert [p["tau"] for p in out["meanfield_points"]] == [1.5]

@@ -1,6 +1,6 @@
 """Maps of a sweep, as Attractors.jl reports a global continuation: per parameter point, the
 fraction of seeds (random starts) that end in each label, labels matched across points by
-name (the classifier's ``dynamics``: rest, periodic, quasi-periodic, ...). The table is
+name (the classifier's ``dynamics``: rest, periodic, quasi_periodic, aperiodic, unresolved). The table is
 data (:func:`basin_fractions`); the figures read it and never recompute.
 
 Figures (matplotlib, Agg; PNG written under a temporary name, then renamed):
@@ -32,10 +32,10 @@ from ..errors import ConfigError, DataError
 from ..params import PARAM_FIELDS
 
 #: colours of the classifier's dynamics labels (others get the next free colour)
-LABEL_COLORS = {"rest": "#4c72b0", "periodic": "#55a868", "locked": "#8172b2",
-                "quasi-periodic": "#dd8452", "unresolved": "#937860", "translating": "#c44e52",
+LABEL_COLORS = {"rest": "#4c72b0", "periodic": "#55a868", "quasi_periodic": "#dd8452",
+                "aperiodic": "#c44e52", "unresolved": "#937860", "steady": "#8172b2", "locked_torus": "#64b5cd",
                 "error": "#222222", "timeout": "#999999"}
-_SPARE = ["#da8bc3", "#8c8c8c", "#ccb974", "#64b5cd"]
+_SPARE = ["#da8bc3", "#8c8c8c", "#ccb974", "#2ca02c"]
 #: mean-field coordinates that must equal the sweep's fixed values for an overlay
 MF_COORDS = ("a", "tau", "eps")
 
@@ -128,6 +128,43 @@ def load_meanfield_points(path: str | Path) -> list[dict[str, Any]]:
     return pts
 
 
+def load_meanfield_curves(path: str | Path) -> list[dict[str, Any]]:
+    """Orbit families of a ``swarm meanfield branch --json`` file: one dict per family with
+    its a, eps, k and points (tau, amplitude = radius of the mean field's circle, period,
+    stable). A ``locus`` file has none."""
+    data = json.loads(Path(path).read_text())
+    if not isinstance(data, dict) or data.get("command") != "meanfield branch":
+        return []
+    return [{"family": f.get("family"), "a": data.get("a"), "eps": r.get("eps"), "k": data.get("k"),
+             "points": f.get("points", []), "source": Path(path).name}
+            for r in data.get("results", []) for f in r.get("families", [])]
+
+
+def curve_at(curve: dict, fixed: dict[str, Any], x: str, rtol: float = 1e-6) -> list[dict] | None:
+    """The part of a mean-field family to draw against ``x``: its points (x = tau), the one
+    point interpolated at the sweep's fixed tau (any other x), or None when a or eps differ."""
+    for f in ("a", "eps"):
+        if f != x and f in fixed and curve.get(f) is not None and not math.isclose(curve[f], fixed[f], rel_tol=rtol):
+            return None
+    pts = [p for p in curve["points"] if p.get("amplitude") is not None and p.get("tau") is not None]
+    if not pts or x in ("a", "eps"):
+        return None
+    if x == "tau":
+        return pts
+    if "tau" not in fixed:
+        return None
+    taus = np.array([p["tau"] for p in pts])
+    order = np.argsort(taus)
+    tau = fixed["tau"]
+    if not taus.min() <= tau <= taus.max():
+        return None
+    i = int(np.searchsorted(taus[order], tau))
+    near = pts[order[min(i, len(pts) - 1)]]
+    return [{"tau": tau, "amplitude": float(np.interp(tau, taus[order], [pts[j]["amplitude"] for j in order])),
+             "period": float(np.interp(tau, taus[order], [pts[j]["period"] for j in order])),
+             "stable": near.get("stable")}]
+
+
 def _fixed_values(rows: list[dict]) -> dict[str, Any]:
     return {f: rows[0][f] for f in MF_COORDS if len({r[f] for r in rows}) == 1}
 
@@ -170,8 +207,12 @@ def _title(rows: list[dict], axes: tuple[str, ...]) -> str:
     r = rows[0]
     fixed = [f"{f}={r[f]:g}" for f in ("n_agents", "a", "tau", "eps", "t_end") if f not in axes
              and len({q[f] for q in rows}) == 1]
-    seeds = len({q["seed"] for q in rows})
-    return ", ".join(fixed) + f"; {seeds} seeds"
+    per_point: dict[tuple, int] = {}
+    for q in rows:
+        k = tuple(q[a] for a in axes)
+        per_point[k] = per_point.get(k, 0) + 1
+    lo, hi = min(per_point.values()), max(per_point.values())
+    return ", ".join(fixed) + f"; {lo if lo == hi else f'{lo}-{hi}'} runs (seeds) per point"
 
 
 def _overlay_lines(ax, pts: list[dict], x: str) -> None:
@@ -183,7 +224,8 @@ def _overlay_lines(ax, pts: list[dict], x: str) -> None:
 
 
 def plot_sweep(table, x: str, y: str | None, out_dir: str | Path,
-               meanfield: list[dict] | None = None, stem: str = "sweep") -> dict[str, Any]:
+               meanfield: list[dict] | None = None, curves: list[dict] | None = None,
+               stem: str = "sweep") -> dict[str, Any]:
     """Write the figures of a sweep into ``out_dir``; returns the fraction table, the figure
     paths, the overlaid mean-field points and printable table lines."""
     plt = _plt()
@@ -241,7 +283,7 @@ def plot_sweep(table, x: str, y: str | None, out_dir: str | Path,
         ax.set_title(f"basin fractions by dynamics\n{title}", fontsize=9)
         plots.append(_save(fig, out_dir / f"{stem}_fractions_{x}.png"))
     # CoM amplitude and f2/f1 against x (one series per y value)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, constrained_layout=True)
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True, constrained_layout=True)
     series = sorted({r[y] for r in rows}) if y else [None]
     for s in series:
         rs = [r for r in rows if r["status"] == "ok" and (y is None or r[y] == s)]
@@ -255,19 +297,44 @@ def plot_sweep(table, x: str, y: str | None, out_dir: str | Path,
         rp = [(r[x], r["f2"] / r["f1"]) for r in rs if r["f2"] is not None and r["f1"]]
         if rp:
             a2.scatter(*zip(*rp), s=10, alpha=0.6, label=lab)
-    for ax_ in (a1, a2):
+        f1 = [(r[x], r["f1"]) for r in rs if r["f1"] is not None]
+        if f1:
+            a3.scatter(*zip(*f1), s=10, alpha=0.6, label=lab)
+    for ax_ in (a1, a2, a3):
         _overlay_lines(ax_, mf if not y else [], x)
-    amp_mf = [p for p in mf if p.get("amplitude") is not None and not y]
+    drawn = []
+    fixed_all = _fixed_values(rows)
+    if "tau" not in axes and len({r["tau"] for r in rows}) == 1:
+        fixed_all["tau"] = rows[0]["tau"]
+    for c in ([] if y else curves or []):
+        part = curve_at(c, fixed_all, x)
+        if not part:
+            continue
+        lab = f"mean field {c['family']} ({'sharp' if c.get('k') is None else 'k=%g' % c['k']})"
+        if x == "tau":
+            for flag, ls in ((True, "-"), (False, "--")):
+                seg = [p for p in part if bool(p.get("stable")) == flag]
+                if seg:
+                    a1.plot([p["tau"] for p in seg], [p["amplitude"] for p in seg], "k" + ls, lw=1.2,
+                            label=lab + (" stable" if flag else " unstable"))
+                    a3.plot([p["tau"] for p in seg], [1 / p["period"] for p in seg], "k" + ls, lw=1.2)
+        else:
+            a1.axhline(part[0]["amplitude"], color="k", ls="-" if part[0].get("stable") else "--", lw=1.2,
+                       label=lab + f" at tau={part[0]['tau']:g}")
+            a3.axhline(1 / part[0]["period"], color="k", ls="-" if part[0].get("stable") else "--", lw=1.2)
+        drawn.append({"family": c["family"], "source": c["source"], "points": part})
     a1.set_yscale("log")
     a1.set_ylabel("CoM amplitude")
     a2.set_ylabel("f2 / f1 (CoM)")
-    a2.set_xlabel(x)
+    a3.set_ylabel("f1 (CoM)")
+    a3.set_xlabel(x)
     a1.set_title(f"centre of mass, every finished run (line: median)\n{title}", fontsize=9)
-    if y or mf or amp_mf:
+    if y or mf or drawn:
         a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1))
     plots.append(_save(fig, out_dir / f"{stem}_com_{x}.png"))
     lines = [format_fraction_row(e, x, y) for e in fr]
-    return {"x": x, "y": y, "fractions": fr, "plots": plots, "meanfield_points": mf, "table_lines": lines}
+    return {"x": x, "y": y, "fractions": fr, "plots": plots, "meanfield_points": mf,
+            "meanfield_curves": drawn, "table_lines": lines}
 
 
 def format_fraction_row(e: dict, x: str, y: str | None = None) -> str:
@@ -279,5 +346,5 @@ def format_fraction_row(e: dict, x: str, y: str | None = None) -> str:
             f"  f2/f1 median {'-' if ratio is None else f'{ratio:.3f}'} ({e['n_with_f2']} runs)")
 
 
-__all__ = ["basin_fractions", "plot_sweep", "load_meanfield_points", "matching_points",
+__all__ = ["basin_fractions", "plot_sweep", "load_meanfield_points", "load_meanfield_curves", "curve_at", "matching_points",
            "varying_fields", "label_of", "format_fraction_row"]
