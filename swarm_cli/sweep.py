@@ -65,6 +65,7 @@ def register(sub) -> None:
     pl.add_argument("--meanfield", action="append", default=[], metavar="JSON",
                     help="overlay the special points of 'swarm meanfield branch/locus --json'")
     pl.add_argument("--plots", default=None, metavar="DIR", help="directory of the figures (default sweep_plots)")
+    pl.add_argument("--stem", default="sweep", metavar="NAME", help="file-name prefix of the figures (default sweep)")
     common.add_output_flags(p)
     p.set_defaults(func=run)
 
@@ -187,7 +188,7 @@ def run_plot(args: argparse.Namespace) -> int:
     table = read_sweep(args.plot_input[0])
     mf = [pt for path in args.meanfield for pt in load_meanfield_points(path)]
     curves = [c for path in args.meanfield for c in load_meanfield_curves(path)]
-    out = plot_sweep(table, args.x, args.y, plots, meanfield=mf, curves=curves)
+    out = plot_sweep(table, args.x, args.y, plots, meanfield=mf, curves=curves, stem=args.stem)
     if args.json:
         common.emit_json({"command": "sweep plot", **out})
     else:
