@@ -273,10 +273,13 @@ def plot_sweep(table, x: str, y: str | None, out_dir: str | Path,
     else:
         xs = np.array([e[x] for e in fr], float)
         fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
-        ax.stackplot(xs, *[[e["fractions"].get(l, 0.0) for e in fr] for l in labels],
-                     labels=labels, colors=[colors[l] for l in labels], step=None)
+        width = 0.85 * (np.diff(xs).min() if len(xs) > 1 else 1.0)
+        bottom = np.zeros(len(xs))
+        for lab in labels:  # stacked bars: each point's fractions, no interpolation between points
+            h = np.array([e["fractions"].get(lab, 0.0) for e in fr])
+            ax.bar(xs, h, width=width, bottom=bottom, color=colors[lab], label=lab)
+            bottom += h
         _overlay_lines(ax, mf, x)
-        ax.set_xlim(xs.min(), xs.max()) if len(xs) > 1 else None
         ax.set_ylim(0, 1)
         ax.set_xlabel(x), ax.set_ylabel("fraction of seeds")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
