@@ -172,3 +172,21 @@ def test_ctrl_c_keeps_what_finished(swarm_cmd, tmp_path):
                 pass
         return True
     wait_for(gone, 60, "the sweep's worker processes to end")
+
+
+def _worker_threads():
+    import numba
+    return os.environ.get("NUMBA_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS, os.environ.get("OPENBLAS_NUM_THREADS")
+
+
+@pytest.mark.slow
+def test_embedded_cluster_workers_have_one_thread():
+    from swarmdelay.sweep.engine import connect
+    client, cluster = connect(None, 2)
+    try:
+        info = client.scheduler_info()["workers"]
+        assert len(info) == 2 and all(w["nthreads"] == 1 for w in info.values())
+        assert set(client.run(_worker_threads).values()) == {("1", 1, "1")}
+    finally:
+        client.close()
+        cluster.close()

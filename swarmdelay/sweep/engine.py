@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -90,7 +91,11 @@ def connect(scheduler: str | None, workers: int, threads: int = 1):
         return client, None
     env = thread_env(threads)
     with dask.config.set({"distributed.nanny.pre-spawn-environ":
-                          {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **env}}):
+                          {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **env}}), \
+            warnings.catch_warnings():
+        # the scheduler's HTTP endpoint (127.0.0.1) falls back to a free port when another
+        # sweep holds 8787; that is expected, not worth a warning
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None,
                                silence_logs=logging.ERROR, env=env)
