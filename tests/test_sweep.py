@@ -138,3 +138,19 @@ def test_meanfield_overlay_and_figures(tmp_path):
     for path in out["plots"] + out2["plots"]:
         img = mpimg.imread(path)
         assert img.shape[0] > 100 and np.ptp(img[..., :3]) > 0  # a real, non-blank image
+
+
+def test_yaml_sweep_section_and_flags(tmp_path):
+    from swarm_cli.main import build_parser
+    from swarm_cli.sweep import resolve_sweep
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text("n_agents: 30\nt_end: 40\nsweep:\n  grid:\n    eps: '0.01:0.5:3'\n    tau: [1.0, 2.5]\n"
+                   "  seeds: 0-2\n  run_timeout: 60\n  out: here.parquet\n")
+    args = build_parser().parse_args(["sweep", str(cfg), "--grid", "tau=1.75", "--workers", "3"])
+    spec, opts = resolve_sweep(args)
+    assert dict(spec.axes) == {"eps": (0.01, 0.255, 0.5), "tau": (1.75,)}  # the flag wins per field
+    assert spec.seeds == (0, 1, 2) and spec.base.n_agents == 30 and spec.base.t_end == 40.0
+    assert (opts["run_timeout"], opts["out"], opts["workers"]) == (60.0, "here.parquet", 3)
+    cfg.write_text("sweep:\n  grids: {eps: [0.1]}\n")
+    with pytest.raises(ConfigError, match="'grids'"):
+        resolve_sweep(build_parser().parse_args(["sweep", str(cfg)]))
