@@ -57,8 +57,8 @@ def test_complete_resume_error_and_equal_to_simulate(swarm_cmd, tmp_path):
                              capture_output=True, text=True, timeout=300)
         assert sim.returncode == 0, sim.stderr
         s = json.loads(sim.stdout)
-        for name, value in s["params"].items():
-            assert r[name] == value, name
+        for name, value in s["params"].items():  # a parameter group is a JSON column
+            assert (json.loads(r[name]) if isinstance(value, dict) else r[name]) == value, name
         assert json.loads(r["params_json"]) == s["params"]
         for name in ("state", "dynamics", "lock_period", "success", "message", "transient"):
             assert r[name] == s[name], name
@@ -87,12 +87,14 @@ def test_complete_resume_error_and_equal_to_simulate(swarm_cmd, tmp_path):
 @pytest.mark.slow
 def test_force_and_timeout(swarm_cmd, tmp_path):
     out = tmp_path / "t.parquet"
-    args = ["--grid", "t_end=10,2000", "--seeds", "0", "--run-timeout", "8", "--out", str(out), "--json"]
+    # 10 time units finish at once; 100,000 take minutes at N=20 on any machine (a slower
+    # machine only times out sooner)
+    args = ["--grid", "t_end=10,100000", "--seeds", "0", "--run-timeout", "8", "--out", str(out), "--json"]
     proc = _sweep(swarm_cmd, *args)
     assert proc.returncode == 0, proc.stderr
     rows = {r["t_end"]: r for r in _rows(out)}
     assert rows[10.0]["status"] == "ok"
-    assert rows[2000.0]["status"] == "timeout" and "--run-timeout 8" in rows[2000.0]["error"]
+    assert rows[100000.0]["status"] == "timeout" and "--run-timeout 8" in rows[100000.0]["error"]
     # a timeout is rerun on resume (it depends on the machine); --force recomputes all
     again = json.loads(_sweep(swarm_cmd, *args).stdout)
     assert (again["n_skipped"], again["n_submitted"]) == (1, 1)

@@ -19,9 +19,10 @@ from ..params import PARAM_FIELDS, SwarmParams
 
 #: fields a grid may not vary: the seed has its own option, a file is not a number line
 NOT_GRIDDABLE = {"seed": "use --seeds for the seed",
-                 "init_file": "a file path is not a grid axis; sweep from one config per file"}
+                 "init_file": "a file path is not a grid axis; sweep from one config per file",
+                 "network": "a parameter group; set it in the config's network: section"}
 _INT_FIELDS = ("n_agents",)
-_TEXT_FIELDS = ("repulsion_scaling", "integrator", "initial")
+_TEXT_FIELDS = ("repulsion_scaling", "integrator", "initial", "kernel")
 
 
 def griddable_fields() -> tuple[str, ...]:

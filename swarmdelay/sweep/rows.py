@@ -34,7 +34,9 @@ _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 PARAM_TYPES = {"n_agents": _I, "a": _F, "tau": _F, "eps": _F, "k": _F, "c_r": _F, "l_r": _F,
                "repulsion_scaling": _S, "kappa": _F, "dt": _F, "t_end": _F, "seed": _I,
                "integrator": _S, "initial": _S, "init_radius": _F, "init_speed": _F,
-               "init_file": _S, "init_noise": _F}
+               "init_file": _S, "init_noise": _F,
+               "network": _S,  # the network group as JSON (its fields: params_json too)
+               "kernel": _S}
 #: the scalar metrics of :func:`swarmdelay.analysis.summarize`, one column each
 METRIC_TYPES = {"mean_speed": _F, "ring_radius": _F, "radius_spread": _F, "polarization": _F,
                 "frac_ccw": _F, "frac_cw": _F, "n_clusters": _I, "largest_cluster": _F,
@@ -71,7 +73,7 @@ def _blank(params: SwarmParams, transient: float | None) -> dict[str, Any]:
     row: dict[str, Any] = {name: None for name in SCHEMA.names}
     d = params.to_dict()
     for name in PARAM_FIELDS:
-        row[name] = d[name]
+        row[name] = json.dumps(d[name], sort_keys=True) if isinstance(d[name], dict) else d[name]
     if isinstance(d["kappa"], list):
         row["kappa"] = None
     row.update(key=run_key(params, transient), version=__version__,
