@@ -151,7 +151,7 @@ class NetworkNode(Node):
             if h.group not in self.active:
                 self._reject("dropped sender", f"group {h.group} was dropped at step {self.lost.get(h.group)}")
                 return
-            if (h.step, h.stage) == (0, 0) and self.started:
+            if (h.step, h.stage) == (0, 0) and (self.started or h.group in self._got):
                 return  # an agent repeating its hello before its first delivery arrived
             if (h.step, h.stage) != (self.step, self.stage):
                 when = "past" if (h.step, h.stage) < (self.step, self.stage) else "future"
