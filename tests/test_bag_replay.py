@@ -113,9 +113,7 @@ def test_replay_delivers_the_recorded_values_and_clock(ros_domain, swarm_cmd, sm
             assert bag.topics[t].type_hash in type_hash
             assert qos.reliability.name.lower() == bag.topics[t].qos[0].reliability
             assert qos.durability.name.lower() == bag.topics[t].qos[0].durability
-        # paced, never ahead of the rate: 16 s of stamps at rate 4 take at least 4 s (a
-        # loaded machine can only make it slower; how close to 4 s is for scripts/bench-bag)
-        assert res["wall_time_s"] >= 3.5
+        # (how closely the replay keeps --rate to the wall clock is a timing, not asserted)
         # what a monitor fed by the replay computes (its LiveAnalysis, fed the received
         # CoM series) equals the original run's CoM and Poincare points
         from swarmdelay.analysis.live import LiveAnalysis

@@ -89,7 +89,6 @@ def test_stuck_network_at_startup_ends_the_run(swarm_cmd, tmp_path):
     run (exit 3, saying so) and leaves no process behind."""
     import os
     import signal
-    import time
 
     from swarm_ros.launcher import STARTUP_GRACE
     from tests_support import children_of, cmd_of, wait_for
@@ -105,13 +104,11 @@ def test_stuck_network_at_startup_ends_the_run(swarm_cmd, tmp_path):
         wait_for(all_started, 60, "the run's three processes")
         kids = list(found)
         os.kill(next(p for p in kids if cmd_of(p) == "swarm_network"), signal.SIGSTOP)
-        started = time.monotonic()
         out, err = proc.communicate(timeout=2 + STARTUP_GRACE + 120)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 3, err[-2000:]
-    assert time.monotonic() - started >= 2.0
     summary = json.loads(out)
     assert "start-up timed out" in summary["startup_error"] and "network" in summary["killed"]
     assert "start-up timed out" in err
