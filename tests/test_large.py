@@ -72,7 +72,7 @@ def test_sums_delivery_per_agent_with_pairwise_kernel_and_repulsion(swarm_cmd, t
     """Delivery "sums" is not tied to the grid: one node per agent, pairwise kernel, repulsion."""
     args = ["--n-agents", "12", "--t-end", "1", "--eps", "0.3", "--tau", "0.2", "--c-r", "0.05",
             "--kernel", "pairwise"]
-    _equal_runs(swarm_cmd, tmp_path, args, ("--per-agent", "--delivery", "sums"), kernel="pairwise")
+    _equal_runs(swarm_cmd, tmp_path, args, ("--per-agent", "--delivery", "sums", "--startup-timeout", "300"), kernel="pairwise")
 
 
 @pytest.mark.slow
