@@ -2,33 +2,29 @@
 
 Used by ``scripts/paper-states`` and the slow paper-state tests: the swarm is multistable,
 so a claim about "the state at eps = 0.5" is a claim about a distribution over initial
-conditions.
+conditions. Each run is one sweep row (:func:`swarmdelay.sweep.rows.run_one`), i.e. the
+run and classification of ``swarm simulate``; ``swarm sweep`` does the same in parallel.
 """
 from __future__ import annotations
 
 from typing import Callable, Iterable
 
-from .analysis import summarize
 from .params import SwarmParams
-from .simulator import Simulator
-
-#: the metrics a survey row keeps
-ROW_METRICS = ("com_speed_rms", "com_amplitude", "com_f1", "com_f2", "com_f2_relative_power",
-               "polarization", "frac_ccw", "n_clusters", "ring_radius", "delayed_fraction")
+from .sweep.rows import run_one
 
 
 def survey(base: SwarmParams, eps_values: Iterable[float], seeds: Iterable[int],
            transient: float | None = None, log: Callable[[str], None] | None = None) -> list[dict]:
-    """One summary row per (eps, seed): state, dynamics, lock period and key metrics."""
+    """One sweep row per (eps, seed): parameters, state, dynamics, lock period, metrics.
+
+    Raises RuntimeError when a run fails (a survey of the paper's cases must not hide one).
+    """
     rows = []
     for eps in eps_values:
         for seed in seeds:
-            p = base.replace(eps=float(eps), seed=int(seed))
-            res = Simulator(p).run(save_every=50)
-            s = summarize(res, transient)
-            row = {"eps": p.eps, "seed": p.seed, "state": s["state"], "dynamics": s["dynamics"],
-                   "lock_period": s["lock_period"], "wall_time_s": res.wall_time}
-            row.update({k: s["metrics"].get(k) for k in ROW_METRICS})
+            row = run_one(base.replace(eps=float(eps), seed=int(seed)).to_dict(), transient)
+            if row["status"] != "ok":
+                raise RuntimeError(f"eps={eps} seed={seed}: {row['status']}: {row['error']}")
             rows.append(row)
             if log:
                 log(format_row(row))
