@@ -142,9 +142,13 @@ def select_messages(bag: BagContents, opts: ReplayOptions) -> list[tuple[int, st
 class BagPlayer:
     """Publishes a scanned bag from a node (inject the node; see :func:`play_bag`)."""
 
-    def __init__(self, node, bag: BagContents, opts: ReplayOptions):
+    def __init__(self, node, bag: BagContents, opts: ReplayOptions,
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep):
         from rosgraph_msgs.msg import Clock
         self.node, self.bag, self.opts = node, bag, opts
+        #: the wall clock (seconds) and sleep that pace the replay (injectable for tests)
+        self.clock, self.sleep = clock, sleep
         self.on_message: Callable[[int, str, bytes], None] | None = None  # e.g. the live view
         self.messages = select_messages(bag, opts)
         replayed = {t for _, t, _ in self.messages} | (set(opts.topics) if opts.topics else set(bag.topics))
@@ -189,13 +193,13 @@ class BagPlayer:
 
     def wait_for_subscribers(self, timeout: float, should_stop: Callable[[], bool]) -> list[str]:
         """Wait until every replayed topic but /clock has a subscriber; the ones without."""
-        deadline = time.monotonic() + timeout
+        deadline = self.clock() + timeout
         while True:
             missing = [t for t, p in self.publishers.items()
                        if t != CLOCK_TOPIC and p.get_subscription_count() == 0]
-            if not missing or time.monotonic() >= deadline or should_stop():
+            if not missing or self.clock() >= deadline or should_stop():
                 return missing
-            time.sleep(0.02)
+            self.sleep(0.02)
 
     def _publish_clock(self, ns: int) -> None:
         from builtin_interfaces.msg import Time
@@ -211,20 +215,20 @@ class BagPlayer:
         if not msgs:
             return res
         rate = self.opts.rate
-        wall_start = time.monotonic()
+        wall_start = self.clock()
         first_ns = msgs[0][0]
         res.first_s = first_ns * 1e-9
         while True:
-            loop_start = time.monotonic()
+            loop_start = self.clock()
             last_clock = None
             for i, (ns, topic, data) in enumerate(msgs):
                 if rate > 0:
                     target = loop_start + (ns - first_ns) * 1e-9 / rate
                     while True:
-                        delay = target - time.monotonic()
+                        delay = target - self.clock()
                         if delay <= 0 or should_stop():
                             break
-                        time.sleep(min(delay, 0.05))
+                        self.sleep(min(delay, 0.05))
                 if should_stop():
                     res.stopped = True
                     break
@@ -250,7 +254,7 @@ class BagPlayer:
             self.drain()
         if progress is not None and not res.stopped:
             progress(len(msgs), len(msgs))
-        res.wall_time = time.monotonic() - wall_start
+        res.wall_time = self.clock() - wall_start
         return res
 
 

@@ -228,3 +228,53 @@ def test_monitor_node_fed_by_replay_computes_the_original_run(ros_domain, swarm_
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+class VirtualClock:
+    """A wall clock that moves only when the replay sleeps or publishes (``cost`` s each)."""
+
+    def __init__(self, cost: float = 0.0):
+        self.now, self.cost = 1000.0, cost
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, s: float) -> None:
+        assert s > 0
+        self.now += s
+
+
+@pytest.mark.parametrize("rate,cost", [(2.0, 0.0), (0.5, 0.0), (2.0, 0.003)])
+def test_replay_pacing_keeps_rate_without_drift(ros_domain, small_bag, rate, cost):
+    """Each message goes out when (stamp - first stamp) / rate wall seconds have passed since
+    the start, measured on an injected clock: not before, not late by more than one
+    message's cost, and with no accumulated drift when publishing itself takes time."""
+    import rclpy
+    from swarm_monitor.replay import BagPlayer, ReplayOptions
+    clock = VirtualClock(cost)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("pacing_probe", context=ctx, start_parameter_services=False)
+    try:
+        player = BagPlayer(node, scan_bag(small_bag), ReplayOptions(rate=rate, topics=("/swarm/com",)),
+                           clock=clock, sleep=clock.sleep)
+        sent = []
+
+        def on_message(ns, topic, data):
+            sent.append((ns, clock.now))
+            clock.now += cost  # publishing takes virtual time
+        player.on_message = on_message
+        start = clock.now
+        res = player.play()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    ns = np.array([s for s, _ in sent], dtype=np.int64)
+    wall = np.array([w for _, w in sent]) - start
+    target = (ns - ns[0]) * 1e-9 / rate
+    assert res.published["/swarm/com"] == len(sent) == 1601  # t = 0 .. 16 at dt 0.01
+    assert (wall >= target - 1e-9).all()                     # never early
+    # never later than the messages since the last sleep cost (all stamps here are 0.01 s
+    # apart, i.e. 0.01/rate s of wall time: with cost < that, at most one message's cost)
+    assert (wall - target <= cost + 1e-9).all()
+    assert abs(wall[-1] - 16.0 / rate) <= cost + 1e-9        # the whole bag in duration / rate
