@@ -10,16 +10,22 @@ receiver i at stage position p (notation of :mod:`swarmdelay.kernels`)::
     hsum_i = (N - 1) - |B_i|
 
 One global sum and, per receiver, a weighted sum over a *disc* of radius eps around p
-of the delayed positions. The delayed positions are binned on a uniform grid (about
-``points_per_cell`` per cell, cell side h); for each grid row that meets the disc, the
-cells lying inside the disc with a margin are taken whole from row prefix sums, the cells
-the circle may cut are tested pair by pair with the pairwise kernel's own predicate
-(``dx*dx + dy*dy > eps*eps`` means delayed), and cells outside with a margin are skipped.
-The margins (``1e-9 (h + eps + max |coordinate|)``, far above rounding) make the
-decision for every pair identical to the pairwise kernel's: ties at exactly eps, points
-on cell edges and eps = 0 included; so ``hsum`` is identical, and the attraction differs
-only by summation order (coordinates are taken relative to one sender's delayed
-position, so a collapsed swarm loses nothing to cancellation).
+of the delayed positions. The delayed positions are binned into horizontal strips of
+height hs (``STRIP_POINTS`` mean spacings, sqrt(area / N)), each strip sorted by x with
+prefix sums of the weights r(t) - r(t - tau) along it, and a column index (columns of
+``CELL_POINTS`` points on average) that maps an x to the first slot of its column. For
+each strip the disc meets, four column look-ups give the slots surely outside the outer
+chord (skipped), surely inside the inner chord (taken whole from the prefix sums) and the
+thin band between them, tested pair by pair, without branches, with the pairwise
+kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed). No search is needed:
+a column is a monotone function of x (the same expression bins the points and locates
+the chords), so a slot in a lower column lies left of the chord's end and one in a higher
+column right of it. The margins (``1e-9 (hs + hc + eps + max |coordinate|)``, far above
+rounding) make the decision for every pair identical to the pairwise kernel's: ties at
+exactly eps, points on strip and column edges and eps = 0 included; so ``hsum`` is
+identical, and the attraction differs only by summation order (coordinates are taken
+relative to one sender's delayed position, so a collapsed swarm loses nothing to
+cancellation).
 
 Guarantee (tested): ``hsum`` equal; ``|A_grid - A_pairwise| <= 1e-12 (N - 1) L`` with
 L the largest distance of any position (receiver, now, delayed) from the reference
@@ -27,8 +33,10 @@ point — i.e. relative 1e-12 to the scale of the sum. The rows are independent 
 computed in a fixed order, so results do not depend on the thread count or on how the
 receivers are batched (the ROS network gets the same bits as the simulator).
 
-Cost per step: O(N) to bin plus, per receiver, O(eps/h) rows and the points of the
-cells the circle cuts; worst case (tight clusters the circle cuts through) O(N^2).
+Cost per call: O(N log N) to bin plus, per receiver, about 2 eps / hs strips (four
+column look-ups and two square roots each) and the points of the cut band, about
+4 eps hs rho for density rho (plus about one column per chord end); with hs ~ 1/sqrt(rho)
+both grow as eps sqrt(rho). Worst case (tight clusters the circle cuts through) O(N^2).
 
 Repulsion (c_r > 0) is not done here: it is summed by the pairwise kernel (O(N^2)), so
 ``kernel="auto"`` chooses the grid only for sharp H without repulsion. The smooth H has
@@ -43,17 +51,34 @@ from numba import njit, prange
 
 from .kernels import coupling_sums as pairwise_coupling_sums
 
-__all__ = ["grid_coupling_sums", "POINTS_PER_CELL", "PARALLEL_MIN_RECEIVERS"]
+__all__ = ["grid_coupling_sums", "STRIP_POINTS", "CELL_POINTS", "PARALLEL_MIN_RECEIVERS"]
 
-#: Mean number of delayed positions per grid cell.
-POINTS_PER_CELL = 2.0
+#: Strip height in mean spacings of the delayed positions (sqrt(area / N)).
+STRIP_POINTS = 3.0
+#: Mean number of delayed positions per (strip, column) cell of the column index.
+CELL_POINTS = 0.5
 _SLACK = 1e-9
 #: Fewest receivers for which the rows are computed on several threads.
 PARALLEL_MIN_RECEIVERS = 2000
 
 
+@njit(cache=True, inline="always")
+def _index(v, lo, inv, count):
+    """floor((v - lo) inv) clipped to [0, count - 1]: the strip or column of v. The same
+    expression bins the points and locates the queries, and it is monotone in v, so a
+    point in a lower column than v's lies left of v and one in a higher column right."""
+    c = math.floor((v - lo) * inv)
+    if c < 0.0:
+        return 0
+    if c > count - 1:
+        return count - 1
+    return int(c)
+
+
 @njit(cache=True)
-def _bin(rd, rn, points_per_cell):
+def _bin(rd, rn, strip_points, cell_points):
+    """Strips of height hs over the delayed positions, each sorted by x, with per-strip
+    prefix sums of the weights r(t) - r(t - tau) and a column index of width hc."""
     n = rd.shape[0]
     xmin = xmax = rd[0, 0]
     ymin = ymax = rd[0, 1]
@@ -64,51 +89,71 @@ def _bin(rd, rn, points_per_cell):
         ymin = min(ymin, y)
         ymax = max(ymax, y)
     ex, ey = xmax - xmin, ymax - ymin
-    cells = max(1.0, n / points_per_cell)
-    if ex * ey > 0.0:
-        h = math.sqrt(ex * ey / cells)
-    elif max(ex, ey) > 0.0:
-        h = max(ex, ey) / cells
+    ext = max(ex, ey)
+    # strip height: about strip_points mean spacings (the balance of the per-strip
+    # overhead against the pair tests of the cut band; both grow as eps), at most
+    # n / strip_points strips; columns of about cell_points points per (strip, column)
+    if ey > 0.0:
+        hs = strip_points * max(math.sqrt(ex * ey / n), ey / n)
     else:
-        h = 1.0
-    ncols = int(ex / h) + 1
-    nrows = int(ey / h) + 1
+        hs = 1.0
+    ihs = 1.0 / hs
+    nrows = int(ey * ihs) + 1
+    if ex > 0.0:
+        hc = cell_points * ex * nrows / n
+    else:
+        hc = 1.0
+    ihc = 1.0 / hc
+    ncols = int(ex * ihc) + 1
     absmax = max(max(abs(xmin), abs(xmax)), max(abs(ymin), abs(ymax)))
-    ncell = ncols * nrows
-    cell = np.empty(n, np.int64)
-    start = np.zeros(ncell + 1, np.int64)
+    row = np.empty(n, np.int64)
+    rstart = np.zeros(nrows + 1, np.int64)
     for j in range(n):
-        cx = min(max(int((rd[j, 0] - xmin) / h), 0), ncols - 1)
-        cy = min(max(int((rd[j, 1] - ymin) / h), 0), nrows - 1)
-        c = cy * ncols + cx
-        cell[j] = c
-        start[c + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
+        r = _index(rd[j, 1], ymin, ihs, nrows)
+        row[j] = r
+        rstart[r + 1] += 1
+    for r in range(nrows):
+        rstart[r + 1] += rstart[r]
+    fill = rstart[:-1].copy()
+    perm = np.empty(n, np.int64)
+    for j in range(n):
+        perm[fill[row[j]]] = j
+        fill[row[j]] += 1
     sx = np.empty(n)
     sy = np.empty(n)
+    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     swx = np.empty(n)
     swy = np.empty(n)
-    for j in range(n):
-        q = fill[cell[j]]
-        fill[cell[j]] += 1
-        sx[q] = rd[j, 0]
-        sy[q] = rd[j, 1]
-        swx[q] = rn[j, 0] - rd[j, 0]
-        swy[q] = rn[j, 1] - rd[j, 1]
-    # per-row prefix sums of the per-cell weights
-    pwx = np.zeros((nrows, ncols + 1))
-    pwy = np.zeros((nrows, ncols + 1))
+    cwx = np.empty(n + nrows)
+    cwy = np.empty(n + nrows)
+    colstart = np.empty((nrows, ncols + 1), np.int64)
     for r in range(nrows):
-        for c in range(ncols):
-            wx = 0.0
-            wy = 0.0
-            for q in range(start[r * ncols + c], start[r * ncols + c + 1]):
-                wx += swx[q]
-                wy += swy[q]
-            pwx[r, c + 1] = pwx[r, c] + wx
-            pwy[r, c + 1] = pwy[r, c] + wy
+        a, b = rstart[r], rstart[r + 1]
+        seg = perm[a:b]
+        o = np.argsort(rd[seg, 0], kind="mergesort")
+        wx = 0.0
+        wy = 0.0
+        cwx[a + r] = 0.0
+        cwy[a + r] = 0.0
+        c = 0
+        for t in range(b - a):
+            j = seg[o[t]]
+            q = a + t
+            sx[q] = rd[j, 0]
+            sy[q] = rd[j, 1]
+            swx[q] = rn[j, 0] - rd[j, 0]
+            swy[q] = rn[j, 1] - rd[j, 1]
+            wx += swx[q]
+            wy += swy[q]
+            cwx[q + r + 1] = wx
+            cwy[q + r + 1] = wy
+            cj = _index(sx[q], xmin, ihc, ncols)
+            while c <= cj:
+                colstart[r, c] = q
+                c += 1
+        while c <= ncols:
+            colstart[r, c] = b
+            c += 1
     # the global sum of delayed positions, relative to the reference r_0(t - tau)
     cx0, cy0 = rd[0, 0], rd[0, 1]
     sumx = 0.0
@@ -116,40 +161,31 @@ def _bin(rd, rn, points_per_cell):
     for j in range(n):
         sumx += rd[j, 0] - cx0
         sumy += rd[j, 1] - cy0
-    return (xmin, ymin, h, ncols, nrows, absmax, start, sx, sy, swx, swy, pwx, pwy,
-            cx0, cy0, sumx, sumy)
+    return (xmin, ymin, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy,
+            swx, swy, cwx, cwy, cx0, cy0, sumx, sumy)
 
 
 @njit(cache=True, inline="always")
-def _col(x, x0, h, ncols):
-    c = math.floor((x - x0) / h)
-    if c < 0.0:
-        return -1
-    if c > ncols:
-        return ncols
-    return int(c)
-
-
-@njit(cache=True, inline="always")
-def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-         swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
+    (x0, y0, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy, swx, swy,
+     cwx, cwy, cx0, cy0, sumx, sumy) = grid
     n = rd.shape[0]
     eps2 = eps * eps
     i = recv_idx[g]
     px = r_recv[g, 0]
     py = r_recv[g, 1]
-    # margins far above the rounding of every coordinate and cell bound involved
-    s = _SLACK * (h + eps + absmax + abs(px) + abs(py))
+    # margins far above the rounding of every coordinate and strip bound involved
+    s = _SLACK * (hs + hc + eps + absmax + abs(px) + abs(py))
     et = eps + 4.0 * s          # beyond: surely delayed
     ei = eps - 4.0 * s          # within: surely undelayed
     cnt = 0
     wx = 0.0
     wy = 0.0
-    r_lo = max(_col(py - et - s, y0, h, nrows), 0)
-    r_hi = min(_col(py + et + s, y0, h, nrows), nrows - 1)
+    r_lo = _index(py - et - s, y0, ihs, nrows)
+    r_hi = _index(py + et + s, y0, ihs, nrows)
     for r in range(r_lo, r_hi + 1):
-        blo = y0 + r * h - s
-        bhi = y0 + (r + 1) * h + s
+        blo = y0 + r * hs - s
+        bhi = y0 + (r + 1) * hs + s
         if py < blo:
             dymin = blo - py
         elif py > bhi:
@@ -159,39 +195,40 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, star
         if dymin > et:
             continue
         dymax = max(abs(blo - py), abs(bhi - py))
-        wt = math.sqrt(et * et - dymin * dymin)
-        ct0 = max(_col(px - wt - 2.0 * s, x0, h, ncols), 0)
-        ct1 = min(_col(px + wt + 2.0 * s, x0, h, ncols), ncols - 1)
-        if ct0 > ct1:
-            continue
-        ci0 = ct1 + 1
-        ci1 = ct1
+        # slots before q0 and from q3 on lie in columns left of px - wt and right of
+        # px + wt: farther than eps in x alone; no search, the column index suffices
+        wt = math.sqrt(et * et - dymin * dymin) + 2.0 * s
+        q0 = colstart[r, _index(px - wt, x0, ihc, ncols)]
+        q3 = colstart[r, _index(px + wt, x0, ihc, ncols) + 1]
+        q1 = q0
+        q2 = q0
         if ei > dymax:
-            wi = math.sqrt(ei * ei - dymax * dymax)
-            a0 = max(_col(px - wi + 2.0 * s, x0, h, ncols) + 1, ct0)
-            a1 = min(_col(px + wi - 2.0 * s, x0, h, ncols) - 1, ct1)
-            if a0 <= a1:
-                ci0 = a0
-                ci1 = a1
-        base = r * ncols
-        if ci0 <= ci1:
-            cnt += start[base + ci1 + 1] - start[base + ci0]
-            wx += pwx[r, ci1 + 1] - pwx[r, ci0]
-            wy += pwy[r, ci1 + 1] - pwy[r, ci0]
-            q0, q1 = start[base + ct0], start[base + ci0]
-            q2, q3 = start[base + ci1 + 1], start[base + ct1 + 1]
-        else:
-            q0, q1 = start[base + ct0], start[base + ct1 + 1]
-            q2, q3 = q1, q1
-        for q in range(q0, q3):  # the cut cells, left [q0, q1) and right [q2, q3), pair by pair
-            if q1 <= q < q2:
-                continue
+            wi = math.sqrt(ei * ei - dymax * dymax) - 2.0 * s
+            # slots [q1, q2) lie in columns strictly between those of px - wi and px + wi:
+            # within wi of px in x and dymax in y, so surely within eps
+            a1 = colstart[r, _index(px - wi, x0, ihc, ncols) + 1]
+            a2 = colstart[r, _index(px + wi, x0, ihc, ncols)]
+            if wi > 0.0 and a1 < a2:
+                q1 = a1
+                q2 = a2
+                cnt += q2 - q1
+                wx += cwx[q2 + r] - cwx[q1 + r]
+                wy += cwy[q2 + r] - cwy[q1 + r]
+        # the rest, left [q0, q1) and right [q2, q3), pair by pair, without branches
+        for q in range(q0, q1):
             dx = px - sx[q]
             dy = py - sy[q]
-            if not (dx * dx + dy * dy > eps2):
-                cnt += 1
-                wx += swx[q]
-                wy += swy[q]
+            u = 0 if dx * dx + dy * dy > eps2 else 1
+            cnt += u
+            wx += u * swx[q]
+            wy += u * swy[q]
+        for q in range(q2, q3):
+            dx = px - sx[q]
+            dy = py - sy[q]
+            u = 0 if dx * dx + dy * dy > eps2 else 1
+            cnt += u
+            wx += u * swx[q]
+            wy += u * swy[q]
     # the receiver's own slot is not a sender
     dx = px - rd[i, 0]
     dy = py - rd[i, 1]
@@ -207,32 +244,31 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, star
 
 
 @njit(cache=True)
-def _query_serial(order, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-                  swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+def _query_serial(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     for k in range(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-             swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum)
 
 
 @njit(cache=True, parallel=True)
-def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-                    swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum):
+def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
     for k in prange(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, x0, y0, h, ncols, nrows, absmax, start, sx, sy,
-             swx, swy, pwx, pwy, cx0, cy0, sumx, sumy, attr, hsum)
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum)
 
 
 def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
                        r_delayed: np.ndarray, eps: float, k: float | None = None, l_r: float = 1.0,
                        with_repulsion: bool = False, out: tuple | None = None,
-                       points_per_cell: float = POINTS_PER_CELL, parallel: bool = True):
+                       strip_points: float = STRIP_POINTS, cell_points: float = CELL_POINTS,
+                       parallel: bool = True):
     """Same arguments and results as :func:`swarmdelay.kernels.coupling_sums`, sharp H only.
 
     Returns ``(attr (G, 2), rep (G, 2), hsum (G,))``. ``rep`` comes from the pairwise
     kernel when ``with_repulsion`` (the grid does the attraction only). With
-    ``parallel`` and at least ``PARALLEL_MIN_RECEIVERS`` receivers the rows are spread
-    over numba's threads (below that, starting the threads costs more than it saves).
+    ``parallel`` and at least ``PARALLEL_MIN_RECEIVERS`` receivers the receivers are
+    spread over numba's threads (below that, starting the threads costs more than it
+    saves). ``strip_points`` and ``cell_points`` set the strip height and column width
+    (speed only: any positive values give the same delivery decisions).
     """
     if k is not None and float(k) > 0.0:
         raise ValueError("the grid kernel needs the sharp H (k=None); the smooth H stays pairwise")
@@ -246,13 +282,13 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     attr, rep, hsum = out
     if with_repulsion:
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
-    grid = _bin(r_delayed, r_now, float(points_per_cell))
+    grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points))
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
-    # receivers in the order of their grid cell, so neighbours reuse the same rows from
-    # cache; each receiver's arithmetic is its own, so the order changes no bit
-    x0, y0, h, ncols, nrows = grid[:5]
-    cx = np.clip(((r_recv[:, 0] - x0) / h).astype(np.int64), 0, ncols - 1)
-    cy = np.clip(((r_recv[:, 1] - y0) / h).astype(np.int64), 0, nrows - 1)
+    # receivers in the order of their strip and column, so neighbours reuse the same
+    # strips from cache; each receiver's arithmetic is its own, so the order changes no bit
+    x0, y0, _, _, ihs, ihc, ncols, nrows = grid[:8]
+    cx = np.clip(((r_recv[:, 0] - x0) * ihc).astype(np.int64), 0, ncols - 1)
+    cy = np.clip(((r_recv[:, 1] - y0) * ihs).astype(np.int64), 0, nrows - 1)
     order = np.argsort(cy * ncols + cx, kind="stable")
-    query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), *grid, attr, hsum)
+    query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), grid, attr, hsum)
     return out

@@ -46,9 +46,9 @@ STATES = ["random", "clusters", "ring", "collapsed", "lattice"]
 EPS = [0.0, 0.01, 0.25, 0.5, 1.0, 1e3]
 
 
-def _check(rn, rd, r_recv, idx, eps):
+def _check(rn, rd, r_recv, idx, eps, **grid_kw):
     pa, _, ph = coupling_sums(r_recv, idx, rn, rd, eps, None)
-    ga, _, gh = grid_coupling_sums(r_recv, idx, rn, rd, eps)
+    ga, _, gh = grid_coupling_sums(r_recv, idx, rn, rd, eps, **grid_kw)
     # independent count of delayed senders (numpy, the rule "delayed iff d^2 > eps^2")
     d2 = ((r_recv[:, None, :] - rd[None, :, :]) ** 2).sum(-1)
     delayed = d2 > eps * eps
@@ -85,6 +85,20 @@ def test_ties_at_exactly_eps_on_cell_edges(eps):
     _check(rn, rd, rd + 0.125, idx, eps)       # receivers half-way: ties on diagonals
 
 
+@pytest.mark.parametrize("strip_points,cell_points", [(0.05, 0.05), (0.7, 0.3), (3.0, 0.5), (40.0, 25.0)])
+@pytest.mark.parametrize("state", ["lattice", "clusters", "random"])
+def test_strip_and_column_sizes(state, strip_points, cell_points):
+    """Strip height and column width change the speed only: with strips and columns far
+    thinner than the spacing (most chord ends fall on empty columns, many points on strip
+    edges) or wider than the swarm, the decisions stay the pairwise kernel's."""
+    rng = np.random.default_rng(13)
+    rn, rd = _states(state, 500, rng)
+    idx = np.arange(len(rn), dtype=np.int64)
+    for eps in (0.0, 0.25, 0.5, 0.125 * np.sqrt(2)):
+        _check(rn, rd, rd.copy(), idx, eps, strip_points=strip_points, cell_points=cell_points)
+        _check(rn, rd, rn, idx, eps, strip_points=strip_points, cell_points=cell_points)
+
+
 def test_line_and_two_points():
     """Degenerate boxes: every delayed position on one line; N = 2."""
     rng = np.random.default_rng(3)
@@ -94,6 +108,7 @@ def test_line_and_two_points():
     idx = np.arange(300, dtype=np.int64)
     for eps in (0.0, 0.05, 2.0):
         _check(rn, rd, rn, idx, eps)
+        _check(rn[:, ::-1].copy(), rd[:, ::-1].copy(), rn[:, ::-1].copy(), idx, eps)  # vertical line
     rd2 = np.array([[0.0, 0.0], [0.3, 0.4]])
     for eps in (0.49, 0.5, 0.51):
         _check(rd2 + 0.1, rd2, rd2.copy(), np.arange(2, dtype=np.int64), eps)
