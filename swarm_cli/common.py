@@ -40,7 +40,10 @@ PARAM_HELP = {
     "init_speed": "largest initial speed of the disc condition",
     "init_file": ".npz with positions, velocities (initial=file)",
     "init_noise": "std of a seeded Gaussian kick added to the initial state",
-    "kernel": "coupling-sum kernel: auto|pairwise|grid (grid: exact, sharp H only)",
+    "kernel": "coupling-sum kernel: auto|pairwise|grid (grid: exact, sharp H only; auto: grid from "
+              "N=400 for sharp H without repulsion or with --d-c)",
+    "d_c": "repulsion cutoff of the grid kernel: pairs beyond D_C do not repel (error per agent "
+           "<= kappa c_r/l_r (N-1) exp(-D_C/l_r)); 0: every pair",
 }
 
 # the network group (swarmdelay.network.NetworkParams): flag dest -> (type, help)
@@ -92,7 +95,7 @@ def _param_type(name: str):
         return _kappa_value
     if name in ("n_agents", "seed"):
         return _integer
-    if isinstance(default, float) or name in ("init_radius",):
+    if isinstance(default, float) or name in ("init_radius", "d_c"):
         return _number
     return str
 

@@ -38,9 +38,11 @@ column look-ups and two square roots each) and the points of the cut band, about
 4 eps hs rho for density rho (plus about one column per chord end); with hs ~ 1/sqrt(rho)
 both grow as eps sqrt(rho). Worst case (tight clusters the circle cuts through) O(N^2).
 
-Repulsion (c_r > 0) is not done here: it is summed by the pairwise kernel (O(N^2)), so
-``kernel="auto"`` chooses the grid only for sharp H without repulsion. The smooth H has
-no compact support: every pair contributes, and it stays pairwise.
+Repulsion (c_r > 0) is summed over the pairs within the cutoff ``d_c`` by the cell list
+of :mod:`swarmdelay.repulsion` (error bound stated there), or by the pairwise kernel
+(O(N^2), exact) without a cutoff; so ``kernel="auto"`` chooses the grid for sharp H
+without repulsion or with a cutoff. The smooth H has no compact support: every pair
+contributes, and it stays pairwise.
 """
 from __future__ import annotations
 
@@ -260,11 +262,12 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
                        r_delayed: np.ndarray, eps: float, k: float | None = None, l_r: float = 1.0,
                        with_repulsion: bool = False, out: tuple | None = None,
                        strip_points: float = STRIP_POINTS, cell_points: float = CELL_POINTS,
-                       parallel: bool = True):
+                       parallel: bool = True, d_c: float | None = None):
     """Same arguments and results as :func:`swarmdelay.kernels.coupling_sums`, sharp H only.
 
-    Returns ``(attr (G, 2), rep (G, 2), hsum (G,))``. ``rep`` comes from the pairwise
-    kernel when ``with_repulsion`` (the grid does the attraction only). With
+    Returns ``(attr (G, 2), rep (G, 2), hsum (G,))``. With ``with_repulsion``, ``rep``
+    sums the pairs within the cutoff ``d_c`` (:mod:`swarmdelay.repulsion`, cell list,
+    stated error bound), or every pair (the pairwise kernel) when ``d_c`` is None or 0. With
     ``parallel`` and at least ``PARALLEL_MIN_RECEIVERS`` receivers the receivers are
     spread over numba's threads (below that, starting the threads costs more than it
     saves). ``strip_points`` and ``cell_points`` set the strip height and column width
@@ -280,7 +283,10 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     if out is None:
         out = (np.empty((g, 2)), np.zeros((g, 2)), np.empty(g))
     attr, rep, hsum = out
-    if with_repulsion:
+    if with_repulsion and d_c:
+        from .repulsion import cutoff_repulsion_sums  # it builds on this module's _index
+        cutoff_repulsion_sums(r_recv, recv_idx, r_now, l_r, d_c, rep, parallel)
+    elif with_repulsion:
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
     grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points))
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial

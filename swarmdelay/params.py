@@ -34,7 +34,15 @@ swarms having range dependent communication delay"):
 ``kernel``              how the coupling sums are computed: ``"pairwise"`` (O(N^2),
                         the reference), ``"grid"`` (sharp H only, exact, see
                         :mod:`swarmdelay.grid`) or ``"auto"`` (the grid for sharp H
-                        without repulsion from ``GRID_MIN_AGENTS`` agents on)
+                        without repulsion or with a cutoff ``d_c``, from
+                        ``GRID_MIN_AGENTS`` agents on)
+``d_c``                 repulsion cutoff distance of the grid kernel: only pairs with
+                        d <= d_c repel, so each agent's repulsion acceleration is off
+                        by at most kappa_i s (c_r/l_r) (N - 1) exp(-d_c/l_r)
+                        (:mod:`swarmdelay.repulsion`; e.g. d_c = l_r ln(1/tol) makes
+                        each neglected pair at most tol of its contact value).
+                        ``None`` or 0: no cutoff, every pair (exact). The pairwise
+                        kernel always sums every pair
 ======================  ==========================================================
 
 Initial history: the swarm is taken to have sat still at its initial positions for all
@@ -106,6 +114,7 @@ class SwarmParams:
     init_noise: float = 0.0
     network: NetworkParams = NetworkParams()
     kernel: str = "auto"
+    d_c: float | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -147,6 +156,9 @@ class SwarmParams:
             raise ParameterError("kernel", "grid", f"needs the step network model, not "
                                  f"{self.network_model} with loss/jitter: those decide per pair "
                                  "and stay pairwise")
+        if self.d_c is not None:
+            d_c = real("d_c", self.d_c, low=0.0)
+            set_("d_c", d_c if d_c > 0.0 else None)  # 0 means no cutoff, as None
         steps = self.tau / self.dt
         if abs(steps - round(steps)) > _STEP_TOL * max(1.0, steps):
             raise ParameterError(
@@ -186,11 +198,13 @@ class SwarmParams:
     @property
     def resolved_kernel(self) -> str:
         """The kernel that runs: ``kernel`` itself, or for ``"auto"`` the grid when H is
-        sharp, there is no repulsion, no per-pair network model (stochastic, multihop,
-        loss, jitter) and N >= ``GRID_MIN_AGENTS``, else pairwise."""
+        sharp, there is no repulsion or it has a cutoff ``d_c`` (without one the grid
+        would sum the repulsion pairwise, O(N^2)), no per-pair network model
+        (stochastic, multihop, loss, jitter) and N >= ``GRID_MIN_AGENTS``, else pairwise."""
         if self.kernel != "auto":
             return self.kernel
-        if (self.k is None and self.c_r == 0.0 and self.n_agents >= GRID_MIN_AGENTS
+        if (self.k is None and (self.c_r == 0.0 or self.d_c is not None)
+                and self.n_agents >= GRID_MIN_AGENTS
                 and not self.per_pair_network):
             return "grid"
         return "pairwise"
@@ -250,7 +264,7 @@ def ros_value(name: str, value: Any) -> Any:
     """The ROS 2 parameter encoding of field ``name`` (ROS parameters cannot be null, and
     an array parameter has one element type): sharp H (``k = None``) is ``0.0``, the
     default ``init_radius`` ``0.0``, no ``init_file`` ``""``, and ``kappa`` a double array."""
-    if name in ("k", "init_radius"):
+    if name in ("k", "init_radius", "d_c"):
         return 0.0 if value is None else float(value)
     if name == "init_file":
         return "" if value is None else str(value)
@@ -279,8 +293,9 @@ def from_ros_values(values: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(values)
     if isinstance(out.get("k"), (int, float)) and not isinstance(out.get("k"), bool) and out["k"] <= 0:
         out["k"] = None
-    if isinstance(out.get("init_radius"), (int, float)) and out["init_radius"] <= 0:
-        out["init_radius"] = None
+    for key in ("init_radius", "d_c"):
+        if isinstance(out.get(key), (int, float)) and out[key] <= 0:
+            out[key] = None
     if out.get("init_file") == "":
         out["init_file"] = None
     if isinstance(out.get("kappa"), (list, tuple)):

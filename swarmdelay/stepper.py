@@ -18,6 +18,8 @@ A step of an s-stage method from grid index n::
 """
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from .history import DelayBuffer
@@ -103,7 +105,8 @@ class NetworkSide:
         self.model = NetworkModel(params, positions) if positions_path(params) else None
         #: "pairwise" or "grid" (params.resolved_kernel): the sums' kernel
         self.kernel = params.resolved_kernel
-        self._sums = grid_coupling_sums if self.kernel == "grid" else coupling_sums
+        self._sums = (partial(grid_coupling_sums, d_c=params.d_c) if self.kernel == "grid"
+                      else coupling_sums)
 
     def delayed_positions(self, n: int, c: float, r_stage: np.ndarray) -> np.ndarray:
         """r_j((n + c) dt - tau) for all j; the stage positions themselves when tau = 0."""

@@ -22,6 +22,7 @@ CASES = [
     ("unknown integrator", ["simulate", "--integrator", "leapfrog"], "integrator='leapfrog'"),
     ("grid kernel with the smooth H", ["simulate", "--kernel", "grid", "--k", "20"], "kernel='grid'"),
     ("unknown kernel", ["simulate", "--kernel", "fmm"], "kernel='fmm'"),
+    ("negative repulsion cutoff", ["simulate", "--d-c", "-0.5", "--out", "{out}"], "d_c=-0.5"),
     ("run: grid kernel with the smooth H", ["run", "--kernel", "grid", "--k", "20"], "kernel='grid'"),
     ("run: grid kernel with agent-side sums", ["run", "--kernel", "grid", "--delivery", "branches"], "delivery='branches'"),
     ("run that does not fit in memory", ["simulate", "--n-agents", "2000000", "--tau", "50", "--out", "{out}"], "would need about"),

@@ -16,6 +16,9 @@ from swarmdelay import SwarmParams, Simulator
 from swarmdelay.errors import ParameterError
 from swarmdelay.grid import grid_coupling_sums
 from swarmdelay.kernels import coupling_sums
+from swarmdelay.params import from_ros_values, to_ros_values
+from swarmdelay.repulsion import (cutoff_for_tolerance, cutoff_repulsion_sums, force_error_bound,
+                                  pair_error_bound)
 
 
 def _states(name: str, n: int, rng) -> tuple[np.ndarray, np.ndarray]:
@@ -179,3 +182,122 @@ def test_trajectory_grid_equals_pairwise_n2000(eps):
     gap = _trajectory_gap(2000, 10.0, eps)
     print(f"\nN=2000 eps={eps}: largest position gap grid vs pairwise {gap:.2e}")
     assert gap <= 1e-9
+
+
+# ---- repulsion with a cutoff (swarmdelay.repulsion) -------------------------------------
+
+def _truncated_repulsion(r_recv, idx, rn, l_r, d_c):
+    """Independent reference (numpy): P_i over the senders with d^2 <= d_c^2, and
+    sum |term| (the scale for rounding) and the number of senders beyond d_c."""
+    d = r_recv[:, None, :] - rn[None, :, :]
+    d2 = (d ** 2).sum(-1)
+    dist = np.sqrt(d2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(dist > 0, np.exp(-dist / l_r) / dist, 0.0)
+    w[np.arange(len(idx)), idx] = 0.0
+    near = d2 <= d_c * d_c
+    near[np.arange(len(idx)), idx] = True
+    p = ((w * near)[..., None] * d).sum(1)
+    return p, (w * dist).sum(1), (~near).sum(1)
+
+
+def _repulsion_check(rn, r_recv, idx, l_r, d_c):
+    """Grid kernel's cutoff repulsion against (1) the independent truncated sum and
+    (2) the exact pairwise repulsion, whose gap must stay within the stated bound."""
+    _, exact, _ = coupling_sums(r_recv, idx, rn, rn, 0.1, None, l_r, True)
+    _, cut, _ = grid_coupling_sums(r_recv, idx, rn, rn, 0.1, None, l_r, True, d_c=d_c)
+    ref, scale, beyond = _truncated_repulsion(r_recv, idx, rn, l_r, d_c)
+    rounding = 1e-12 * np.maximum(scale, 1e-300)
+    assert (np.abs(cut - ref).max(1) <= rounding).all()
+    err = np.hypot(*(cut - exact).T)
+    bound = pair_error_bound(beyond, l_r, d_c)
+    assert (err <= bound + rounding).all(), (err - bound).max()
+    return err, bound
+
+
+@pytest.mark.parametrize("state", ["random", "clusters", "ring", "lattice", "collapsed"])
+@pytest.mark.parametrize("d_c", [0.05, 0.25, 0.5, 1e3])
+def test_cutoff_repulsion_sums_pairs_within_d_c(state, d_c):
+    """Random, tight clusters, ring, a lattice whose neighbours sit at exactly 0.25 and
+    0.5 (ties at d_c: included), all agents at one point; d_c beyond the swarm = every pair."""
+    rng = np.random.default_rng(17)
+    rn, _ = _states(state, 700, rng)
+    idx = np.arange(len(rn), dtype=np.int64)
+    _repulsion_check(rn, rn, idx, 0.05, d_c)
+    if state == "lattice" and d_c in (0.25, 0.5):
+        d2 = ((rn[:, None] - rn[None]) ** 2).sum(-1)
+        assert (d2 == d_c * d_c).sum() > 0  # the ties are really there
+
+
+def test_cutoff_bound_is_reached():
+    """The bound is tight: one neighbour just beyond d_c (the error is its whole term),
+    and a crowd on a short arc just beyond d_c on one side of the receiver (the
+    neglected terms add up nearly in line)."""
+    l_r, d_c = 0.05, 0.3
+    rn = np.array([[0.0, 0.0], [d_c * (1 + 1e-9), 0.0], [0.0, 0.1]])
+    err, bound = _repulsion_check(rn, rn[:1], np.array([0], np.int64), l_r, d_c)
+    assert 0.999 < err[0] / bound[0] <= 1.0
+    phi = np.linspace(-0.05, 0.05, 400)
+    crowd = d_c * (1 + 1e-9) * np.c_[np.cos(phi), np.sin(phi)]
+    rn = np.vstack([[0.0, 0.0], crowd])
+    err, bound = _repulsion_check(rn, rn[:1], np.array([0], np.int64), l_r, d_c)
+    assert 0.99 < err[0] / bound[0] <= 1.0
+    assert bound[0] == pytest.approx(400 * np.exp(-d_c / l_r))
+
+
+def test_cutoff_force_bound_in_params():
+    p = SwarmParams(n_agents=1000, c_r=0.2, l_r=0.05, d_c=0.4, kappa=1.5)
+    assert force_error_bound(p) == pytest.approx(1.5 * (0.2 / 0.05) * 999 * np.exp(-8.0))
+    assert force_error_bound(p.replace(repulsion_scaling="per_n")) == pytest.approx(
+        force_error_bound(p) / 1000)
+    assert force_error_bound(p.replace(d_c=None)) == 0.0
+    assert cutoff_for_tolerance(1e-6, 0.05) == pytest.approx(0.05 * np.log(1e6))
+
+
+def test_no_cutoff_is_exact_pairwise_repulsion():
+    rng = np.random.default_rng(19)
+    rn, rd = _states("random", 500, rng)
+    idx = np.arange(500, dtype=np.int64)
+    exact = coupling_sums(rn, idx, rn, rd, 0.25, None, 0.05, True)[1]
+    for d_c in (None, 0.0):
+        rep = grid_coupling_sums(rn, idx, rn, rd, 0.25, None, 0.05, True, d_c=d_c)[1]
+        assert np.array_equal(rep, exact)
+    assert SwarmParams(d_c=0).d_c is None and SwarmParams(d_c=0.0).d_c is None
+
+
+def test_cutoff_threads_and_batches_do_not_change_bits():
+    rng = np.random.default_rng(23)
+    rn, rd = _states("random", 3000, rng)
+    idx = np.arange(3000, dtype=np.int64)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3)
+    finally:
+        numba.set_num_threads(before)
+    serial = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3, parallel=False)
+    part = cutoff_repulsion_sums(rn[700:900], idx[700:900], rn, 0.05, 0.3)
+    assert np.array_equal(one, two) and np.array_equal(one, serial)
+    assert np.array_equal(part, one[700:900])
+
+
+def test_cutoff_kernel_choice_and_validation():
+    assert SwarmParams(n_agents=5000, c_r=0.1, d_c=0.5).resolved_kernel == "grid"
+    assert SwarmParams(n_agents=5000, c_r=0.1).resolved_kernel == "pairwise"
+    assert SwarmParams(n_agents=150, c_r=0.1, d_c=0.5).resolved_kernel == "pairwise"
+    assert SwarmParams(n_agents=5000, c_r=0.1, d_c=0.5, k=20.0).resolved_kernel == "pairwise"
+    with pytest.raises(ParameterError, match="d_c"):
+        SwarmParams(d_c=-0.1)
+    p = SwarmParams(c_r=0.1, d_c=0.5)
+    assert SwarmParams.from_mapping(from_ros_values(to_ros_values(p))) == p
+    assert SwarmParams.from_mapping(from_ros_values(to_ros_values(p.replace(d_c=None)))).d_c is None
+
+
+def test_trajectory_with_cutoff_repulsion():
+    """A cutoff whose every neglected term is below rounding (exp(-d_c/l_r) = 1e-18)
+    gives the pairwise trajectory; d_c = 0.41 is well inside the swarm (radius ~1)."""
+    kw = dict(c_r=0.01, l_r=0.01, d_c=cutoff_for_tolerance(1e-18, 0.01))
+    assert 0.4 < kw["d_c"] < 0.42
+    assert _trajectory_gap(500, 2.0, 0.25, **kw) <= 1e-9
