@@ -108,39 +108,53 @@ def _bin(rd, rn, strip_points, cell_points):
     ihc = 1.0 / hc
     ncols = int(ex * ihc) + 1
     absmax = max(max(abs(xmin), abs(xmax)), max(abs(ymin), abs(ymax)))
-    row = np.empty(n, np.int64)
-    rstart = np.zeros(nrows + 1, np.int64)
+    # counting sort by cell (strip-major), then by x inside each cell: each strip ends up
+    # sorted by x, and the cell starts are the column index
+    ncell = nrows * ncols
+    cell = np.empty(n, np.int64)
+    colstart = np.zeros(ncell + 1, np.int64)
     for j in range(n):
-        r = _index(rd[j, 1], ymin, ihs, nrows)
-        row[j] = r
-        rstart[r + 1] += 1
-    for r in range(nrows):
-        rstart[r + 1] += rstart[r]
-    fill = rstart[:-1].copy()
+        c = _index(rd[j, 1], ymin, ihs, nrows) * ncols + _index(rd[j, 0], xmin, ihc, ncols)
+        cell[j] = c
+        colstart[c + 1] += 1
+    for c in range(ncell):
+        colstart[c + 1] += colstart[c]
+    fill = colstart[:-1].copy()
     perm = np.empty(n, np.int64)
     for j in range(n):
-        perm[fill[row[j]]] = j
-        fill[row[j]] += 1
+        perm[fill[cell[j]]] = j
+        fill[cell[j]] += 1
+    for c in range(ncell):
+        a, b = colstart[c], colstart[c + 1]
+        if b - a > 32:      # a crowded cell (a tight cluster): merge sort
+            seg = perm[a:b].copy()
+            perm[a:b] = seg[np.argsort(rd[seg, 0], kind="mergesort")]
+        else:               # a few points: insertion sort (stable, like the merge sort)
+            for t in range(a + 1, b):
+                j = perm[t]
+                x = rd[j, 0]
+                u = t
+                while u > a and rd[perm[u - 1], 0] > x:
+                    perm[u] = perm[u - 1]
+                    u -= 1
+                perm[u] = j
     sx = np.empty(n)
     sy = np.empty(n)
-    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     swx = np.empty(n)
     swy = np.empty(n)
+    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     cwx = np.empty(n + nrows)
     cwy = np.empty(n + nrows)
-    colstart = np.empty((nrows, ncols + 1), np.int64)
+    rstart = np.empty(nrows + 1, np.int64)
+    for r in range(nrows + 1):
+        rstart[r] = colstart[r * ncols]
     for r in range(nrows):
-        a, b = rstart[r], rstart[r + 1]
-        seg = perm[a:b]
-        o = np.argsort(rd[seg, 0], kind="mergesort")
         wx = 0.0
         wy = 0.0
-        cwx[a + r] = 0.0
-        cwy[a + r] = 0.0
-        c = 0
-        for t in range(b - a):
-            j = seg[o[t]]
-            q = a + t
+        cwx[rstart[r] + r] = 0.0
+        cwy[rstart[r] + r] = 0.0
+        for q in range(rstart[r], rstart[r + 1]):
+            j = perm[q]
             sx[q] = rd[j, 0]
             sy[q] = rd[j, 1]
             swx[q] = rn[j, 0] - rd[j, 0]
@@ -149,13 +163,6 @@ def _bin(rd, rn, strip_points, cell_points):
             wy += swy[q]
             cwx[q + r + 1] = wx
             cwy[q + r + 1] = wy
-            cj = _index(sx[q], xmin, ihc, ncols)
-            while c <= cj:
-                colstart[r, c] = q
-                c += 1
-        while c <= ncols:
-            colstart[r, c] = b
-            c += 1
     # the global sum of delayed positions, relative to the reference r_0(t - tau)
     cx0, cy0 = rd[0, 0], rd[0, 1]
     sumx = 0.0
@@ -200,16 +207,17 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
         # slots before q0 and from q3 on lie in columns left of px - wt and right of
         # px + wt: farther than eps in x alone; no search, the column index suffices
         wt = math.sqrt(et * et - dymin * dymin) + 2.0 * s
-        q0 = colstart[r, _index(px - wt, x0, ihc, ncols)]
-        q3 = colstart[r, _index(px + wt, x0, ihc, ncols) + 1]
+        base = r * ncols
+        q0 = colstart[base + _index(px - wt, x0, ihc, ncols)]
+        q3 = colstart[base + _index(px + wt, x0, ihc, ncols) + 1]
         q1 = q0
         q2 = q0
         if ei > dymax:
             wi = math.sqrt(ei * ei - dymax * dymax) - 2.0 * s
             # slots [q1, q2) lie in columns strictly between those of px - wi and px + wi:
             # within wi of px in x and dymax in y, so surely within eps
-            a1 = colstart[r, _index(px - wi, x0, ihc, ncols) + 1]
-            a2 = colstart[r, _index(px + wi, x0, ihc, ncols)]
+            a1 = colstart[base + _index(px - wi, x0, ihc, ncols) + 1]
+            a2 = colstart[base + _index(px + wi, x0, ihc, ncols)]
             if wi > 0.0 and a1 < a2:
                 q1 = a1
                 q2 = a2
@@ -243,6 +251,25 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     attr[g, 0] = (n - 1) * (px - cx0) - tx
     attr[g, 1] = (n - 1) * (py - cy0) - ty
     hsum[g] = (n - 1) - cnt
+
+
+@njit(cache=True)
+def _order(r_recv, x0, y0, ihs, ihc, ncols, nrows):
+    """The receivers by the cell they sit in (a stable counting sort)."""
+    g = r_recv.shape[0]
+    cell = np.empty(g, np.int64)
+    start = np.zeros(nrows * ncols + 1, np.int64)
+    for k in range(g):
+        c = _index(r_recv[k, 1], y0, ihs, nrows) * ncols + _index(r_recv[k, 0], x0, ihc, ncols)
+        cell[k] = c
+        start[c + 1] += 1
+    for c in range(nrows * ncols):
+        start[c + 1] += start[c]
+    order = np.empty(g, np.int64)
+    for k in range(g):
+        order[start[cell[k]]] = k
+        start[cell[k]] += 1
+    return order
 
 
 @njit(cache=True)
@@ -292,9 +319,6 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
     # receivers in the order of their strip and column, so neighbours reuse the same
     # strips from cache; each receiver's arithmetic is its own, so the order changes no bit
-    x0, y0, _, _, ihs, ihc, ncols, nrows = grid[:8]
-    cx = np.clip(((r_recv[:, 0] - x0) * ihc).astype(np.int64), 0, ncols - 1)
-    cy = np.clip(((r_recv[:, 1] - y0) * ihs).astype(np.int64), 0, nrows - 1)
-    order = np.argsort(cy * ncols + cx, kind="stable")
+    order = _order(r_recv, grid[0], grid[1], grid[4], grid[5], grid[6], grid[7])
     query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), grid, attr, hsum)
     return out
