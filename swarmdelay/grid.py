@@ -56,7 +56,7 @@ from .kernels import coupling_sums as pairwise_coupling_sums
 __all__ = ["grid_coupling_sums", "STRIP_POINTS", "CELL_POINTS", "PARALLEL_MIN_RECEIVERS"]
 
 #: Strip height in mean spacings of the delayed positions (sqrt(area / N)).
-STRIP_POINTS = 3.0
+STRIP_POINTS = 4.0
 #: Mean number of delayed positions per (strip, column) cell of the column index.
 CELL_POINTS = 0.5
 _SLACK = 1e-9
@@ -188,6 +188,7 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     et = eps + 4.0 * s          # beyond: surely delayed
     ei = eps - 4.0 * s          # within: surely undelayed
     cnt = 0
+    fcnt = 0.0  # the band's count (exact: whole numbers far below 2^53)
     wx = 0.0
     wy = 0.0
     r_lo = _index(py - et - s, y0, ihs, nrows)
@@ -224,19 +225,16 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
                 cnt += q2 - q1
                 wx += cwx[q2 + r] - cwx[q1 + r]
                 wy += cwy[q2 + r] - cwy[q1 + r]
-        # the rest, left [q0, q1) and right [q2, q3), pair by pair, without branches
-        for q in range(q0, q1):
+        # the rest, left [q0, q1) and right [q2, q3), pair by pair in one loop without
+        # branches (slot t of the loop is q0 + t on the left, q2 + t - (q1 - q0) on the right)
+        nl = q1 - q0
+        jump = q2 - q1
+        for t in range(nl + q3 - q2):
+            q = np.uint64(q0 + t + (jump if t >= nl else 0))  # unsigned: no wraparound code
             dx = px - sx[q]
             dy = py - sy[q]
-            u = 0 if dx * dx + dy * dy > eps2 else 1
-            cnt += u
-            wx += u * swx[q]
-            wy += u * swy[q]
-        for q in range(q2, q3):
-            dx = px - sx[q]
-            dy = py - sy[q]
-            u = 0 if dx * dx + dy * dy > eps2 else 1
-            cnt += u
+            u = 0.0 if dx * dx + dy * dy > eps2 else 1.0
+            fcnt += u
             wx += u * swx[q]
             wy += u * swy[q]
     # the receiver's own slot is not a sender
@@ -250,7 +248,7 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     ty = (sumy - (rd[i, 1] - cy0)) + wy
     attr[g, 0] = (n - 1) * (px - cx0) - tx
     attr[g, 1] = (n - 1) * (py - cy0) - ty
-    hsum[g] = (n - 1) - cnt
+    hsum[g] = (n - 1) - (cnt + int(fcnt))
 
 
 @njit(cache=True)
