@@ -78,18 +78,46 @@ def _index(v, lo, inv, count):
 
 
 @njit(cache=True)
+def _box(pts):
+    """(xmin, ymin, xmax, ymax) of the points (N, 2)."""
+    xmin = xmax = pts[0, 0]
+    ymin = ymax = pts[0, 1]
+    for j in range(1, pts.shape[0]):
+        xmin = min(xmin, pts[j, 0])
+        xmax = max(xmax, pts[j, 0])
+        ymin = min(ymin, pts[j, 1])
+        ymax = max(ymax, pts[j, 1])
+    return xmin, ymin, xmax, ymax
+
+
+@njit(cache=True)
+def _cell_sort(pts, x0, y0, inv_y, inv_x, ncols, nrows):
+    """A stable counting sort of the points by cell (row-major): (start (ncell + 1,),
+    perm) with the points of cell c at perm[start[c]:start[c + 1]], by index."""
+    n = pts.shape[0]
+    ncell = nrows * ncols
+    cell = np.empty(n, np.int64)
+    start = np.zeros(ncell + 1, np.int64)
+    for j in range(n):
+        c = _index(pts[j, 1], y0, inv_y, nrows) * ncols + _index(pts[j, 0], x0, inv_x, ncols)
+        cell[j] = c
+        start[c + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    perm = np.empty(n, np.int64)
+    for j in range(n):
+        perm[fill[cell[j]]] = j
+        fill[cell[j]] += 1
+    return start, perm
+
+
+@njit(cache=True)
 def _bin(rd, rn, strip_points, cell_points):
     """Strips of height hs over the delayed positions, each sorted by x, with per-strip
     prefix sums of the weights r(t) - r(t - tau) and a column index of width hc."""
     n = rd.shape[0]
-    xmin = xmax = rd[0, 0]
-    ymin = ymax = rd[0, 1]
-    for j in range(1, n):
-        x, y = rd[j, 0], rd[j, 1]
-        xmin = min(xmin, x)
-        xmax = max(xmax, x)
-        ymin = min(ymin, y)
-        ymax = max(ymax, y)
+    xmin, ymin, xmax, ymax = _box(rd)
     ex, ey = xmax - xmin, ymax - ymin
     ext = max(ex, ey)
     # strip height: about strip_points mean spacings (the balance of the per-strip
@@ -111,19 +139,7 @@ def _bin(rd, rn, strip_points, cell_points):
     # counting sort by cell (strip-major), then by x inside each cell: each strip ends up
     # sorted by x, and the cell starts are the column index
     ncell = nrows * ncols
-    cell = np.empty(n, np.int64)
-    colstart = np.zeros(ncell + 1, np.int64)
-    for j in range(n):
-        c = _index(rd[j, 1], ymin, ihs, nrows) * ncols + _index(rd[j, 0], xmin, ihc, ncols)
-        cell[j] = c
-        colstart[c + 1] += 1
-    for c in range(ncell):
-        colstart[c + 1] += colstart[c]
-    fill = colstart[:-1].copy()
-    perm = np.empty(n, np.int64)
-    for j in range(n):
-        perm[fill[cell[j]]] = j
-        fill[cell[j]] += 1
+    colstart, perm = _cell_sort(rd, xmin, ymin, ihs, ihc, ncols, nrows)
     for c in range(ncell):
         a, b = colstart[c], colstart[c + 1]
         if b - a > 32:      # a crowded cell (a tight cluster): merge sort
@@ -254,20 +270,7 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
 @njit(cache=True)
 def _order(r_recv, x0, y0, ihs, ihc, ncols, nrows):
     """The receivers by the cell they sit in (a stable counting sort)."""
-    g = r_recv.shape[0]
-    cell = np.empty(g, np.int64)
-    start = np.zeros(nrows * ncols + 1, np.int64)
-    for k in range(g):
-        c = _index(r_recv[k, 1], y0, ihs, nrows) * ncols + _index(r_recv[k, 0], x0, ihc, ncols)
-        cell[k] = c
-        start[c + 1] += 1
-    for c in range(nrows * ncols):
-        start[c + 1] += start[c]
-    order = np.empty(g, np.int64)
-    for k in range(g):
-        order[start[cell[k]]] = k
-        start[cell[k]] += 1
-    return order
+    return _cell_sort(r_recv, x0, y0, ihs, ihc, ncols, nrows)[1]
 
 
 @njit(cache=True)

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .grid import PARALLEL_MIN_RECEIVERS, _index
+from .grid import PARALLEL_MIN_RECEIVERS, _box, _cell_sort, _index
 from .kernels import _repulsion
 
 __all__ = ["cutoff_repulsion_sums", "cutoff_for_tolerance", "pair_error_bound",
@@ -63,32 +63,14 @@ def force_error_bound(params, n_beyond=None) -> float:
 @njit(cache=True)
 def _cells(rn, d_c):
     n = rn.shape[0]
-    xmin = xmax = rn[0, 0]
-    ymin = ymax = rn[0, 1]
-    for j in range(1, n):
-        xmin = min(xmin, rn[j, 0])
-        xmax = max(xmax, rn[j, 0])
-        ymin = min(ymin, rn[j, 1])
-        ymax = max(ymax, rn[j, 1])
+    xmin, ymin, xmax, ymax = _box(rn)
     ex, ey = xmax - xmin, ymax - ymin
     # side >= d_c; and no more cells than about 4 N (a tiny d_c in a wide swarm)
     side = max(d_c, math.sqrt(ex * ey / (4.0 * n)), max(ex, ey) / (4.0 * n), 1e-300)
     inv = 1.0 / side
     ncols = int(ex * inv) + 1
     nrows = int(ey * inv) + 1
-    cell = np.empty(n, np.int64)
-    start = np.zeros(ncols * nrows + 1, np.int64)
-    for j in range(n):
-        c = _index(rn[j, 1], ymin, inv, nrows) * ncols + _index(rn[j, 0], xmin, inv, ncols)
-        cell[j] = c
-        start[c + 1] += 1
-    for c in range(ncols * nrows):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    perm = np.empty(n, np.int64)
-    for j in range(n):  # stable: senders by index within a cell
-        perm[fill[cell[j]]] = j
-        fill[cell[j]] += 1
+    start, perm = _cell_sort(rn, xmin, ymin, inv, inv, ncols, nrows)  # senders by index in a cell
     sx = np.empty(n)
     sy = np.empty(n)
     for q in range(n):

@@ -130,19 +130,23 @@ def test_batches_and_receivers_elsewhere():
     _check(rn, rd, far, idx[:50], 0.25)
 
 
+def _one_and_two_threads(f):
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = f()
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        return one, f()
+    finally:
+        numba.set_num_threads(before)
+
+
 def test_thread_count_does_not_change_bits():
     rng = np.random.default_rng(5)
     rn, rd = _states("random", 3000, rng)
     idx = np.arange(3000, dtype=np.int64)
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = grid_coupling_sums(rn, idx, rn, rd, 0.25)
-        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = grid_coupling_sums(rn, idx, rn, rd, 0.25)
-        serial = grid_coupling_sums(rn, idx, rn, rd, 0.25, parallel=False)
-    finally:
-        numba.set_num_threads(before)
+    one, two = _one_and_two_threads(lambda: grid_coupling_sums(rn, idx, rn, rd, 0.25))
+    serial = grid_coupling_sums(rn, idx, rn, rd, 0.25, parallel=False)
     assert all(np.array_equal(a, b) for a, b in zip(one, two))
     assert all(np.array_equal(a, b) for a, b in zip(one, serial))
 
@@ -269,14 +273,7 @@ def test_cutoff_threads_and_batches_do_not_change_bits():
     rng = np.random.default_rng(23)
     rn, rd = _states("random", 3000, rng)
     idx = np.arange(3000, dtype=np.int64)
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3)
-        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3)
-    finally:
-        numba.set_num_threads(before)
+    one, two = _one_and_two_threads(lambda: cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3))
     serial = cutoff_repulsion_sums(rn, idx, rn, 0.05, 0.3, parallel=False)
     part = cutoff_repulsion_sums(rn[700:900], idx[700:900], rn, 0.05, 0.3)
     assert np.array_equal(one, two) and np.array_equal(one, serial)

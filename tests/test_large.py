@@ -75,6 +75,14 @@ def test_sums_delivery_per_agent_with_pairwise_kernel_and_repulsion(swarm_cmd, t
     _equal_runs(swarm_cmd, tmp_path, args, ("--per-agent", "--delivery", "sums", "--startup-timeout", "300"), kernel="pairwise")
 
 
+def test_grid_with_repulsion_cutoff_equals_simulator(swarm_cmd, tmp_path):
+    """Repulsion with a cutoff d_c: auto picks the grid (N >= 400), the network node sums
+    the cut-off repulsion with it, and the run equals the simulator bit for bit."""
+    args = ["--n-agents", "600", "--t-end", "0.2", "--eps", "0.25", "--tau", "0.1",
+            "--c-r", "0.01", "--l-r", "0.01", "--d-c", "0.2"]
+    _equal_runs(swarm_cmd, tmp_path, args, ("--agents-per-node", "300"))
+
+
 @pytest.mark.slow
 def test_n10000_batched_equals_simulator(swarm_cmd, tmp_path):
     args = ["--n-agents", "10000", "--t-end", "0.2", "--eps", "0.25", "--tau", "0.1"]
