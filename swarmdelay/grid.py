@@ -62,6 +62,7 @@ CELL_POINTS = 0.5
 _SLACK = 1e-9
 #: Fewest receivers for which the rows are computed on several threads.
 PARALLEL_MIN_RECEIVERS = 2000
+_NO_WORK = np.zeros((1, 3), np.int64)   # the work counts, not asked for
 
 
 @njit(cache=True, inline="always")
@@ -191,7 +192,7 @@ def _bin(rd, rn, strip_points, cell_points):
 
 
 @njit(cache=True, inline="always")
-def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
+def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     (x0, y0, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy, swx, swy,
      cwx, cwy, cx0, cy0, sumx, sumy) = grid
     n = rd.shape[0]
@@ -205,6 +206,8 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     ei = eps - 4.0 * s          # within: surely undelayed
     cnt = 0
     fcnt = 0.0  # the band's count (exact: whole numbers far below 2^53)
+    strips = 0
+    tested = 0
     wx = 0.0
     wy = 0.0
     r_lo = _index(py - et - s, y0, ihs, nrows)
@@ -243,6 +246,8 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
                 wy += cwy[q2 + r] - cwy[q1 + r]
         # the rest, left [q0, q1) and right [q2, q3), pair by pair in one loop without
         # branches (slot t of the loop is q0 + t on the left, q2 + t - (q1 - q0) on the right)
+        strips += 1
+        tested += q3 - q2 + q1 - q0
         nl = q1 - q0
         jump = q2 - q1
         for t in range(nl + q3 - q2):
@@ -265,6 +270,10 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
     attr[g, 0] = (n - 1) * (px - cx0) - tx
     attr[g, 1] = (n - 1) * (py - cy0) - ty
     hsum[g] = (n - 1) - (cnt + int(fcnt))
+    if work.shape[0] == attr.shape[0]:  # asked for (else the (1, 3) stand-in): the work done
+        work[g, 0] = strips
+        work[g, 1] = tested
+        work[g, 2] = cnt + (1 if not (dx * dx + dy * dy > eps2) else 0)  # taken whole
 
 
 @njit(cache=True)
@@ -274,23 +283,24 @@ def _order(r_recv, x0, y0, ihs, ihc, ncols, nrows):
 
 
 @njit(cache=True)
-def _query_serial(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
+def _query_serial(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     for k in range(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum)
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work)
 
 
 @njit(cache=True, parallel=True)
-def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum):
+def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
     for k in prange(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum)
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work)
 
 
 def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
                        r_delayed: np.ndarray, eps: float, k: float | None = None, l_r: float = 1.0,
                        with_repulsion: bool = False, out: tuple | None = None,
                        strip_points: float = STRIP_POINTS, cell_points: float = CELL_POINTS,
-                       parallel: bool = True, d_c: float | None = None):
+                       parallel: bool = True, d_c: float | None = None,
+                       work: np.ndarray | None = None):
     """Same arguments and results as :func:`swarmdelay.kernels.coupling_sums`, sharp H only.
 
     Returns ``(attr (G, 2), rep (G, 2), hsum (G,))``. With ``with_repulsion``, ``rep``
@@ -299,7 +309,9 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     ``parallel`` and at least ``PARALLEL_MIN_RECEIVERS`` receivers the receivers are
     spread over numba's threads (below that, starting the threads costs more than it
     saves). ``strip_points`` and ``cell_points`` set the strip height and column width
-    (speed only: any positive values give the same delivery decisions).
+    (speed only: any positive values give the same delivery decisions). ``work``, an
+    int64 (G, 3) array, receives per receiver the strips visited, the band slots tested
+    pair by pair and the senders taken whole from prefix sums (``scripts/bench-grid``).
     """
     if k is not None and float(k) > 0.0:
         raise ValueError("the grid kernel needs the sharp H (k=None); the smooth H stays pairwise")
@@ -321,5 +333,9 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
     # receivers in the order of their strip and column, so neighbours reuse the same
     # strips from cache; each receiver's arithmetic is its own, so the order changes no bit
     order = _order(r_recv, grid[0], grid[1], grid[4], grid[5], grid[6], grid[7])
-    query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), grid, attr, hsum)
+    if work is None:
+        work = _NO_WORK
+    elif work.shape != (g, 3) or work.dtype != np.int64:
+        raise ValueError(f"work must be an int64 array of shape ({g}, 3)")
+    query(order, r_recv, recv_idx, r_delayed, r_now, float(eps), grid, attr, hsum, work)
     return out

@@ -298,3 +298,22 @@ def test_trajectory_with_cutoff_repulsion():
     kw = dict(c_r=0.01, l_r=0.01, d_c=cutoff_for_tolerance(1e-18, 0.01))
     assert 0.4 < kw["d_c"] < 0.42
     assert _trajectory_gap(500, 2.0, 0.25, **kw) <= 1e-9
+
+
+def test_work_counts_cover_the_disc():
+    """The profile counts (scripts/bench-grid): the senders taken whole plus the band
+    slots tested cover every undelayed sender; asking for them changes no bit."""
+    rng = np.random.default_rng(29)
+    rn, rd = _states("random", 800, rng)
+    idx = np.arange(800, dtype=np.int64)
+    for eps in (0.05, 0.5):
+        work = np.empty((800, 3), np.int64)
+        with_work = grid_coupling_sums(rn, idx, rn, rd, eps, work=work)
+        plain = grid_coupling_sums(rn, idx, rn, rd, eps)
+        assert all(np.array_equal(a, b) for a, b in zip(with_work, plain))
+        undelayed = 799 - plain[2]
+        d2 = ((rn[:, None] - rd[None]) ** 2).sum(-1)
+        self_in = np.diag(d2) <= eps * eps
+        assert (work[:, 2] <= undelayed + self_in).all()
+        assert (work[:, 2] + work[:, 1] >= undelayed + self_in).all()
+        assert (work[:, 0] >= 1).all() and work[:, 2].sum() > 0
