@@ -316,4 +316,5 @@ def test_work_counts_cover_the_disc():
         self_in = np.diag(d2) <= eps * eps
         assert (work[:, 2] <= undelayed + self_in).all()
         assert (work[:, 2] + work[:, 1] >= undelayed + self_in).all()
-        assert (work[:, 0] >= 1).all() and work[:, 2].sum() > 0
+        assert (work[:, 0] >= 1).all()
+    assert work[:, 2].mean() > work[:, 1].mean()  # eps = 0.5: most of the disc taken whole
