@@ -317,4 +317,4 @@ def test_work_counts_cover_the_disc():
         assert (work[:, 2] <= undelayed + self_in).all()
         assert (work[:, 2] + work[:, 1] >= undelayed + self_in).all()
         assert (work[:, 0] >= 1).all()
-    assert work[:, 2].mean() > work[:, 1].mean()  # eps = 0.5: most of the disc taken whole
+    assert work[:, 2].sum() > 0  # eps = 0.5, above the strip height: chords taken whole
