@@ -84,7 +84,9 @@ class SwarmParams:
         x_ij = H(D_ij - eps) r_j(t - tau) + (1 - H(D_ij - eps)) r_j(t),
         D_ij = |r_i(t) - r_j(t - tau)|,
 
-    with s = 1 (``repulsion_scaling="none"``) or s = 1/N (``"per_n"``). Time is in the
+    with s = 1 (``repulsion_scaling="none"``) or s = 1/N (``"per_n"``); under the grid
+    kernel with a cutoff ``d_c`` the repulsion sum runs over |r_i - r_j| <= d_c only
+    (:mod:`swarmdelay.repulsion` states the error bound). Time is in the
     paper's units (the free agent's relaxation time); lengths in units where the free
     agent's speed is 1.
 

@@ -29,6 +29,7 @@
     network.loss_prob: 0.0
     network.jitter_steps: 0
     kernel: auto
+    d_c: 0.0
     run_id: 0
     agents_per_node: 150
     nodes_per_process: 1
