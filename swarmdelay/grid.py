@@ -120,7 +120,6 @@ def _bin(rd, rn, strip_points, cell_points):
     n = rd.shape[0]
     xmin, ymin, xmax, ymax = _box(rd)
     ex, ey = xmax - xmin, ymax - ymin
-    ext = max(ex, ey)
     # strip height: about strip_points mean spacings (the balance of the per-strip
     # overhead against the pair tests of the cut band; both grow as eps), at most
     # n / strip_points strips; columns of about cell_points points per (strip, column)
