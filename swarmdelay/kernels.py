@@ -90,6 +90,50 @@ def _coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, k, l_r, with_repulsi
         hsum[g] = hs
 
 
+@njit(cache=True)
+def _coupling_sums_sharp(r_recv, recv_idx, r_now, r_delayed, eps, attr, rep, hsum):
+    # _coupling_sums for the sharp H without repulsion, with the two loops swapped: the
+    # inner loop runs over receivers, so the compiler does several receivers per SIMD
+    # instruction. Each receiver still adds its senders j = 0, 1, ... in order with the
+    # same arithmetic per pair, so every sum is bit-for-bit the one of _coupling_sums (and
+    # of _agent_sums). The own slot adds an exact 0.0 instead of being skipped: a sum that
+    # starts at +0.0 is never -0.0 under round-to-nearest, so x + 0.0 == x bit for bit.
+    g_n = r_recv.shape[0]
+    n = r_now.shape[0]
+    xi = np.empty(g_n)
+    yi = np.empty(g_n)
+    own = np.empty(g_n, np.int64)
+    ax = np.zeros(g_n)
+    ay = np.zeros(g_n)
+    hs = np.zeros(g_n)
+    for g in range(g_n):
+        xi[g] = r_recv[g, 0]
+        yi[g] = r_recv[g, 1]
+        own[g] = recv_idx[g]
+    eps2 = eps * eps
+    for j in range(n):
+        xd = r_delayed[j, 0]
+        yd = r_delayed[j, 1]
+        xn = r_now[j, 0]
+        yn = r_now[j, 1]
+        for g in range(g_n):
+            dx = xi[g] - xd
+            dy = yi[g] - yd
+            h = 1.0 if dx * dx + dy * dy > eps2 else 0.0
+            tx = xi[g] - (h * xd + (1.0 - h) * xn)
+            ty = yi[g] - (h * yd + (1.0 - h) * yn)
+            skip = own[g] == j
+            ax[g] += 0.0 if skip else tx
+            ay[g] += 0.0 if skip else ty
+            hs[g] += 0.0 if skip else h
+    for g in range(g_n):
+        attr[g, 0] = ax[g]
+        attr[g, 1] = ay[g]
+        rep[g, 0] = 0.0
+        rep[g, 1] = 0.0
+        hsum[g] = hs[g]
+
+
 def coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
                   r_delayed: np.ndarray, eps: float, k: float | None, l_r: float = 1.0,
                   with_repulsion: bool = False, out: tuple | None = None):
@@ -122,8 +166,12 @@ def coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
     g = r_recv.shape[0]
     if out is None:
         out = (np.empty((g, 2)), np.zeros((g, 2)), np.empty(g))
-    _coupling_sums(r_recv, recv_idx, r_now, r_delayed, float(eps), k_code(k), float(l_r),
-                   bool(with_repulsion), out[0], out[1], out[2])
+    kc = k_code(k)
+    if kc <= 0.0 and not with_repulsion:  # the paper's case: the vectorised loop, same bits
+        _coupling_sums_sharp(r_recv, recv_idx, r_now, r_delayed, float(eps), out[0], out[1], out[2])
+    else:
+        _coupling_sums(r_recv, recv_idx, r_now, r_delayed, float(eps), kc, float(l_r),
+                       bool(with_repulsion), out[0], out[1], out[2])
     return out
 
 
