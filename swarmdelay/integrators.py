@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,46 @@ RK4 = Tableau("rk4", 4, (0.0, 0.5, 0.5, 1.0),
               (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0))
 
 TABLEAUX: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4)}
+
+
+def stage_coefs(tab: Tableau, dt: float) -> list[np.ndarray]:
+    """Per stage s, the coefficients ``dt a_sl`` (l < s) as float arrays, for
+    :func:`stage_into`."""
+    return [np.array([dt * coef for coef in tab.a[s]], dtype=float) for s in range(tab.stages)]
+
+
+@njit(cache=True)
+def stage_into(r, v, k, s, coefs, rs, vs):
+    """Compiled stage state: ``rs = r + sum_l coefs[l] k[l, 0]``, ``vs`` likewise from
+    ``k[l, 1]``, term by term in the order of :func:`stage_state` (zero coefficients
+    skipped), so the same bits. ``k`` is (stages, 2, G, 2): velocity and acceleration
+    of the earlier stages."""
+    for g in range(r.shape[0]):
+        for c in range(2):
+            x = r[g, c]
+            y = v[g, c]
+            for l in range(s):
+                a = coefs[l]
+                if a != 0.0:
+                    x = x + a * k[l, 0, g, c]
+                    y = y + a * k[l, 1, g, c]
+            rs[g, c] = x
+            vs[g, c] = y
+
+
+@njit(cache=True)
+def combine_into(r, v, k, b, dt, r_out, v_out):
+    """Compiled :func:`combine` on the stacked stages ``k`` (stages, 2, G, 2): the same
+    operations in the same order, so the same bits."""
+    for g in range(r.shape[0]):
+        for c in range(2):
+            dr = b[0] * k[0, 0, g, c]
+            dv = b[0] * k[0, 1, g, c]
+            for s in range(1, b.shape[0]):
+                dr = dr + b[s] * k[s, 0, g, c]
+                dv = dv + b[s] * k[s, 1, g, c]
+            r_out[g, c] = r[g, c] + dt * dr
+            v_out[g, c] = v[g, c] + dt * dv
 
 
 def stage_state(tab: Tableau, s: int, r: np.ndarray, v: np.ndarray,

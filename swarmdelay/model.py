@@ -10,6 +10,7 @@ A_i and P_i are the attraction and repulsion sums of :mod:`swarmdelay.kernels` a
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .kernels import coupling_sums
 from .params import SwarmParams
@@ -35,6 +36,32 @@ def acceleration(v: np.ndarray, attr: np.ndarray, rep: np.ndarray, params: Swarm
     if not (isinstance(kappa, float) and kappa == 1.0):
         acc = kappa * acc
     return acc
+
+
+@njit(cache=True)
+def acceleration_into(v, attr, rep, a_n, q, with_rep, kappa, kappa_col, out):
+    """Compiled :func:`acceleration` into ``out`` (G, 2): the same operations in the same
+    order per element, so the same bits. ``a_n`` = a/N, ``q`` the repulsion factor (used
+    when ``with_rep``), ``kappa`` a float, or ``kappa_col`` (G,) when it is not empty."""
+    per_agent = kappa_col.shape[0] > 0
+    scale = kappa != 1.0
+    for g in range(v.shape[0]):
+        vx = v[g, 0]
+        vy = v[g, 1]
+        f = 1.0 - (vx * vx + vy * vy)
+        ax = f * vx - a_n * attr[g, 0]
+        ay = f * vy - a_n * attr[g, 1]
+        if with_rep:
+            ax = ax + q * rep[g, 0]
+            ay = ay + q * rep[g, 1]
+        if per_agent:
+            ax = kappa_col[g] * ax
+            ay = kappa_col[g] * ay
+        elif scale:
+            ax = kappa * ax
+            ay = kappa * ay
+        out[g, 0] = ax
+        out[g, 1] = ay
 
 
 def swarm_rhs(r: np.ndarray, v: np.ndarray, r_delayed: np.ndarray, params: SwarmParams):

@@ -21,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from .history import DelayBuffer
-from .integrators import TABLEAUX, combine, stage_state
+from .integrators import TABLEAUX, combine_into, stage_coefs, stage_into
 from .grid import grid_coupling_sums
 from .kernels import agent_sums_from_positions, coupling_sums
-from .model import acceleration, kappa_array
+from .model import acceleration_into, kappa_array
 from .network import NetworkModel, NetworkStats, history_steps, positions_path
 from .params import SwarmParams
 
@@ -32,10 +32,16 @@ from .params import SwarmParams
 class GroupStepper:
     """The agents' side of the step for agents ``indices`` (any subset of 0..N-1).
 
+    The arithmetic is compiled (:func:`~swarmdelay.integrators.stage_into`,
+    :func:`~swarmdelay.model.acceleration_into`, :func:`~swarmdelay.integrators.combine_into`)
+    and does, element by element, the operations of the numpy expressions
+    :func:`~swarmdelay.integrators.stage_state`, :func:`~swarmdelay.model.acceleration` and
+    :func:`~swarmdelay.integrators.combine` in their order, so the same bits.
+
     Attributes
     ----------
     r, v : (G, 2) float64
-        Positions and velocities at grid index ``n``.
+        Positions and velocities at grid index ``n`` (new arrays every step).
     """
 
     def __init__(self, params: SwarmParams, indices: np.ndarray, positions: np.ndarray,
@@ -48,8 +54,20 @@ class GroupStepper:
         kappa = kappa_array(params)
         self.kappa = kappa[self.indices] if isinstance(kappa, np.ndarray) else kappa
         self.n = 0
-        self._kr: list[np.ndarray] = []
-        self._kv: list[np.ndarray] = []
+        g = self.indices.shape[0]
+        tab = self.tableau
+        # (stage, velocity | acceleration, agent, xy) of the step under way
+        self._k = np.empty((tab.stages, 2, g, 2))
+        self._done = 0
+        self._coefs = stage_coefs(tab, params.dt)
+        self._b = np.array(tab.b, dtype=float)
+        self._a_n = params.a / params.n_agents
+        self._with_rep = params.c_r != 0.0
+        self._q = params.repulsion_factor if self._with_rep else 0.0
+        if isinstance(self.kappa, np.ndarray):
+            self._kappa, self._kappa_col = 1.0, np.ascontiguousarray(self.kappa[:, 0])
+        else:
+            self._kappa, self._kappa_col = float(self.kappa), np.empty(0)
         self._stage_v: np.ndarray | None = None
 
     @property
@@ -60,28 +78,37 @@ class GroupStepper:
         return self.tableau.c[s]
 
     def stage_state(self, s: int) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and velocities (G, 2) at stage s (call stages in order 0, 1, ...)."""
+        """Positions and velocities (G, 2) at stage s (call stages in order 0, 1, ...);
+        stage 0 returns ``r, v`` themselves."""
         if s == 0:
-            self._kr, self._kv = [], []
-        if s != len(self._kr):
-            raise RuntimeError(f"stage {s} asked before stage {len(self._kr)} was absorbed")
-        rs, vs = stage_state(self.tableau, s, self.r, self.v, self._kr, self._kv, self.params.dt)
+            self._done = 0
+        if s != self._done:
+            raise RuntimeError(f"stage {s} asked before stage {self._done} was absorbed")
+        if s == 0:
+            rs, vs = self.r, self.v
+        else:
+            rs, vs = np.empty_like(self.r), np.empty_like(self.v)
+            stage_into(self.r, self.v, self._k, s, self._coefs[s], rs, vs)
         self._stage_v = vs
         return rs, vs
 
     def absorb(self, s: int, attr: np.ndarray, rep: np.ndarray) -> None:
         """Take the coupling sums delivered for stage s (see :mod:`swarmdelay.kernels`)."""
         vs = self._stage_v
-        self._kr.append(vs)
-        self._kv.append(acceleration(vs, attr, rep, self.params, self.kappa))
+        self._k[s, 0] = vs
+        acceleration_into(vs, attr, rep, self._a_n, self._q, self._with_rep, self._kappa,
+                          self._kappa_col, self._k[s, 1])
+        self._done = s + 1
 
     def finish(self) -> tuple[np.ndarray, np.ndarray]:
         """Combine the stages: the state at grid index n + 1."""
-        if len(self._kr) != self.stages:
-            raise RuntimeError(f"finish() after {len(self._kr)} of {self.stages} stages")
-        self.r, self.v = combine(self.tableau, self.r, self.v, self._kr, self._kv, self.params.dt)
+        if self._done != self.stages:
+            raise RuntimeError(f"finish() after {self._done} of {self.stages} stages")
+        r, v = np.empty_like(self.r), np.empty_like(self.v)
+        combine_into(self.r, self.v, self._k, self._b, self.params.dt, r, v)
+        self.r, self.v = r, v
         self.n += 1
-        self._kr, self._kv = [], []
+        self._done = 0
         return self.r, self.v
 
 

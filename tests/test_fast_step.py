@@ -6,8 +6,6 @@
   the numpy expressions it replaced, bit for bit;
 * a whole run against a plain numpy implementation of the model written here, to 1e-12.
 """
-import math
-
 import numpy as np
 import pytest
 
@@ -57,3 +55,78 @@ def test_sharp_kernel_zeroes_a_reused_repulsion_buffer():
     out = (np.full((20, 2), 7.0), np.full((20, 2), 7.0), np.full(20, 7.0))
     coupling_sums(r, np.arange(20), r, r_del, 0.3, None, out=out)
     assert not out[1].any()
+
+
+@pytest.mark.parametrize("integrator", ["euler", "heun", "rk4"])
+@pytest.mark.parametrize("extra", [{}, dict(c_r=0.3, l_r=0.2), dict(kappa=0.7),
+                                   dict(kappa=tuple(np.linspace(0.5, 1.5, 40)), c_r=0.1,
+                                        repulsion_scaling="per_n")])
+def test_group_stepper_does_the_numpy_expressions_bit_for_bit(integrator, extra):
+    """GroupStepper's compiled arithmetic against the numpy stage_state / acceleration /
+    combine it replaced, over two steps for a subset of agents."""
+    from swarmdelay.integrators import TABLEAUX, combine, stage_state
+    from swarmdelay.model import acceleration, kappa_array
+    from swarmdelay.stepper import GroupStepper
+    p = SwarmParams(n_agents=40, integrator=integrator, **extra)
+    rng = np.random.default_rng(7)
+    idx = np.array([1, 4, 5, 9, 20, 33, 39], dtype=np.int64)
+    r0, v0 = rng.normal(size=(2, len(idx), 2))
+    st = GroupStepper(p, idx, r0, v0)
+    tab = TABLEAUX[integrator]
+    kappa = kappa_array(p)
+    kappa = kappa[idx] if isinstance(kappa, np.ndarray) else kappa
+    r, v = r0.copy(), v0.copy()
+    for _ in range(2):
+        kr, kv = [], []
+        for s in range(tab.stages):
+            rs, vs = st.stage_state(s)
+            ref_rs, ref_vs = stage_state(tab, s, r, v, kr, kv, p.dt)
+            assert np.array_equal(_bits(rs), _bits(ref_rs)) and np.array_equal(_bits(vs), _bits(ref_vs))
+            attr, rep = rng.normal(size=(2, len(idx), 2))
+            st.absorb(s, attr, rep)
+            kr.append(ref_vs)
+            kv.append(acceleration(ref_vs, attr, rep, p, kappa))
+        got_r, got_v = st.finish()
+        r, v = combine(tab, r, v, kr, kv, p.dt)
+        assert np.array_equal(_bits(got_r), _bits(r)) and np.array_equal(_bits(got_v), _bits(v))
+
+
+def _plain_numpy_run(p: SwarmParams, r0, v0, n_steps):
+    """The model written once more in plain numpy, independent of the package's kernels
+    and stepper: heun, sharp H, constant history, attraction a/N, delay tau/dt steps."""
+    n, m, dt = p.n_agents, p.delay_steps, p.dt
+    past = [r0.copy()]                       # past[k] = r at grid index k; r(s<0) = r0
+    r, v = r0.copy(), v0.copy()
+    eye = np.eye(n, dtype=bool)
+
+    def acc(rs, vs, rdel):
+        dtau = np.sqrt(((rs[:, None, :] - rdel[None, :, :]) ** 2).sum(axis=-1))
+        h = (dtau > p.eps)[..., None]
+        x = np.where(h, rdel[None, :, :], rs[None, :, :])
+        diff = np.where(eye[..., None], 0.0, rs[:, None, :] - x)
+        speed2 = (vs ** 2).sum(axis=1, keepdims=True)
+        return (1.0 - speed2) * vs - (p.a / n) * diff.sum(axis=1)
+
+    def at(k):
+        return past[max(k, 0)]
+
+    for step in range(n_steps):
+        a1 = acc(r, v, at(step - m))
+        r1, v1 = r + dt * v, v + dt * a1
+        a2 = acc(r1, v1, at(step + 1 - m))
+        r, v = r + dt * 0.5 * (v + v1), v + dt * 0.5 * (a1 + a2)
+        past.append(r.copy())
+    return r, v
+
+
+def test_a_run_agrees_with_a_plain_numpy_model():
+    # tau = 0.05 (5 steps) so the delayed positions come from the evolving history
+    p = SwarmParams(n_agents=150, eps=0.25, tau=0.05, t_end=0.3)
+    sim = Simulator(p)
+    r_ref, v_ref = _plain_numpy_run(p, sim.agents.r.copy(), sim.agents.v.copy(), 30)
+    tr = sim.run(save_every=30)
+    assert 0.0 < tr.delayed_fraction.mean() < 1.0          # both branches taken
+    scale = max(1.0, np.abs(r_ref).max())
+    np.testing.assert_allclose(tr.positions[-1], r_ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(tr.velocities[-1], v_ref, rtol=0, atol=1e-12 * scale)
+    assert not np.array_equal(tr.positions[-1], tr.positions[0])
