@@ -1,10 +1,12 @@
 """In-process simulator: the agents' and the network's side of every step in one loop."""
 from __future__ import annotations
 
+import math
 import time
 from typing import Callable
 
 import numpy as np
+from numba import njit
 
 from .initial import InitialState, initial_state
 from .params import SwarmParams
@@ -17,6 +19,28 @@ ProgressFn = Callable[[int, int], None]
 #: once its delayed fraction is known (after the next step; the last at the end). The
 #: arrays are the simulator's own and are never modified afterwards (each step makes new).
 ObserverFn = Callable[[int, np.ndarray, np.ndarray, float], None]
+
+
+@njit(cache=True)
+def _means_into(r, v, com, comv, k):
+    """com[k], comv[k] = r.mean(axis=0), v.mean(axis=0), the way numpy does it for an
+    (N, 2) C array (rows added in order from 0.0, then divided by N: the same bits,
+    tested), without numpy's per-call overhead. True when com[k] is finite."""
+    n = r.shape[0]
+    sx = 0.0
+    sy = 0.0
+    ux = 0.0
+    uy = 0.0
+    for i in range(n):
+        sx += r[i, 0]
+        sy += r[i, 1]
+        ux += v[i, 0]
+        uy += v[i, 1]
+    com[k, 0] = sx / n
+    com[k, 1] = sy / n
+    comv[k, 0] = ux / n
+    comv[k, 1] = uy / n
+    return math.isfinite(com[k, 0]) and math.isfinite(com[k, 1])
 
 
 class Simulator:
@@ -82,7 +106,7 @@ class Simulator:
         comv = np.empty((n_steps + 1, 2))
         frac = np.empty(n_steps + 1)
         pos[0], vel[0] = self.agents.r, self.agents.v
-        com[0], comv[0] = self.agents.r.mean(axis=0), self.agents.v.mean(axis=0)
+        _means_into(self.agents.r, self.agents.v, com, comv, 0)
         success, message = True, "completed"
         start = time.perf_counter()
         k = 0
@@ -94,13 +118,12 @@ class Simulator:
                 observer(step0 + k - 1, obs_r, obs_v, frac[k - 1])
             r, v = self.agents.r, self.agents.v
             obs_r, obs_v = r, v
-            com[k] = r.mean(axis=0)
-            comv[k] = v.mean(axis=0)
+            finite = _means_into(r, v, com, comv, k)
             if k % save_every == 0:
                 pos[k // save_every], vel[k // save_every] = r, v
             if progress is not None and k % progress_every == 0:
                 progress(k, n_steps)
-            if not np.isfinite(com[k]).all():
+            if not finite:
                 success, message = False, f"state became non-finite at step {k} (t={t0 + k * p.dt:g})"
                 break
         wall = time.perf_counter() - start

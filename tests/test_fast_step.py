@@ -130,3 +130,19 @@ def test_a_run_agrees_with_a_plain_numpy_model():
     np.testing.assert_allclose(tr.positions[-1], r_ref, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(tr.velocities[-1], v_ref, rtol=0, atol=1e-12 * scale)
     assert not np.array_equal(tr.positions[-1], tr.positions[0])
+
+
+def test_centre_of_mass_series_is_numpys_mean_bit_for_bit():
+    """The simulator's compiled CoM is numpy's mean (the monitor of ``swarm run`` uses
+    numpy's), at every step, for several N."""
+    for n in (2, 37, 150):
+        tr = Simulator(SwarmParams(n_agents=n, eps=0.25, t_end=0.5)).run(save_every=1)
+        assert np.array_equal(_bits(tr.com), _bits(tr.positions.mean(axis=1)))
+        assert np.array_equal(_bits(tr.com_velocity), _bits(tr.velocities.mean(axis=1)))
+
+
+def test_a_diverging_run_stops_at_the_first_non_finite_centre_of_mass():
+    tr = Simulator(SwarmParams(n_agents=5, init_speed=100.0, t_end=1.0)).run()
+    assert not tr.success and "non-finite at step" in tr.message
+    k = int(tr.message.split("step ")[1].split()[0])
+    assert np.isfinite(tr.com).all() and len(tr.com) == k      # kept up to the last finite
