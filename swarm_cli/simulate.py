@@ -102,7 +102,10 @@ def run(args: argparse.Namespace) -> int:
     from swarm_monitor.live import live_from_args
     live_address = live_from_args(args, params)  # a bad --live fails here, before any work
     from swarmdelay.memory import check_fits
-    check_fits(params, save_every, common.available_memory(), "swarm simulate")
+    # without --out or --bag no agent state is kept: the summary's window metrics are
+    # accumulated as the run goes (the same summary, memory bounded whatever t_end)
+    keep_states = bool(opts["out"] or opts["bag"])
+    check_fits(params, save_every, common.available_memory(), "swarm simulate", keep_states)
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory
@@ -121,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if recorder is None:
             result = sim.run(save_every=save_every, progress=progress,
+                             keep_states=keep_states, transient=opts["transient"],
                              **({"observer": observer} if observer else {}))
         else:
             result = record_simulation(sim, recorder, save_every=save_every, progress=progress,

@@ -8,6 +8,8 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
+from .analysis.metrics import RunningSwarmMetrics
+from .analysis.summary import DEFAULT_TRANSIENT_FRACTION
 from .initial import InitialState, initial_state
 from .params import SwarmParams
 from .stepper import GroupStepper, NetworkSide
@@ -90,9 +92,19 @@ class Simulator:
 
     def run(self, n_steps: int | None = None, save_every: int = 1,
             progress: ProgressFn | None = None, progress_every: int = 1000,
-            observer: ObserverFn | None = None) -> Trajectory:
+            observer: ObserverFn | None = None, keep_states: bool = True,
+            transient: float | None = None) -> Trajectory:
         """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``;
-        ``observer`` sees every grid state (e.g. to record it as it goes)."""
+        ``observer`` sees every grid state (e.g. to record it as it goes).
+
+        With ``keep_states=False`` the agent samples are not kept: the run holds the CoM
+        series (5 doubles per step), the last sample, and the spatial metrics of the
+        samples of the analysis window (times >= start + ``transient``; None: half the
+        run, as :func:`~swarmdelay.analysis.analyze_run`), accumulated as they come
+        (:class:`~swarmdelay.analysis.metrics.RunningSwarmMetrics`), in
+        ``Trajectory.window_metrics``. ``summarize`` of it with the same transient gives
+        the summary of the full run bit for bit; memory does not grow with N x steps.
+        """
         p = self.params
         n_steps = p.n_steps if n_steps is None else int(n_steps)
         if save_every < 1:
@@ -100,12 +112,16 @@ class Simulator:
         n_save = n_steps // save_every + 1
         n = p.n_agents
         t0 = self.agents.n * p.dt
-        pos = np.empty((n_save, n, 2))
-        vel = np.empty((n_save, n, 2))
+        sample_t = t0 + p.dt * save_every * np.arange(n_save)
+        window = None if keep_states else _Window(p, t0, n_steps, sample_t, transient)
+        pos = np.empty((n_save if keep_states else 1, n, 2))
+        vel = np.empty_like(pos)
         com = np.empty((n_steps + 1, 2))
         comv = np.empty((n_steps + 1, 2))
         frac = np.empty(n_steps + 1)
         pos[0], vel[0] = self.agents.r, self.agents.v
+        if window is not None:
+            window.sample(0, self.agents.r, self.agents.v)
         _means_into(self.agents.r, self.agents.v, com, comv, 0)
         success, message = True, "completed"
         start = time.perf_counter()
@@ -120,7 +136,10 @@ class Simulator:
             obs_r, obs_v = r, v
             finite = _means_into(r, v, com, comv, k)
             if k % save_every == 0:
-                pos[k // save_every], vel[k // save_every] = r, v
+                if window is None:
+                    pos[k // save_every], vel[k // save_every] = r, v
+                elif finite:
+                    window.sample(k // save_every, r, v)
             if progress is not None and k % progress_every == 0:
                 progress(k, n_steps)
             if not finite:
@@ -135,12 +154,45 @@ class Simulator:
         n_kept = last // save_every + 1
         if progress is not None:
             progress(last, n_steps)
+        if window is None:
+            t_kept, pos, vel, metrics = sample_t[:n_kept], pos[:n_kept], vel[:n_kept], None
+        else:
+            t_kept = sample_t[window.last_index:window.last_index + 1]
+            pos[0], vel[0] = window.last_r, window.last_v
+            metrics = window.result() if success else None
         return Trajectory(
-            params=p,
-            t=t0 + p.dt * save_every * np.arange(n_kept),
-            positions=pos[:n_kept], velocities=vel[:n_kept],
+            params=p, t=t_kept, positions=pos, velocities=vel,
             com_t=t0 + p.dt * np.arange(last + 1), com=com[:last + 1], com_velocity=comv[:last + 1],
-            delayed_fraction=frac[:last + 1], wall_time=wall, success=success, message=message)
+            delayed_fraction=frac[:last + 1], wall_time=wall, success=success, message=message,
+            window_metrics=metrics)
+
+
+class _Window:
+    """The samples a run without kept states still needs: the last one, and the metrics
+    of those in the analysis window (the samples ``analyze_run`` would select)."""
+
+    def __init__(self, p: SwarmParams, t0: float, n_steps: int, sample_t: np.ndarray,
+                 transient: float | None):
+        com_t = t0 + p.dt * np.arange(n_steps + 1)   # as the Trajectory will hold them
+        c0, c1 = float(com_t[0]), float(com_t[-1])
+        if transient is None:
+            transient = DEFAULT_TRANSIENT_FRACTION * (c1 - c0)
+        self.start = c0 + transient
+        inside = np.nonzero(sample_t >= self.start)[0]
+        self.first = int(inside[0]) if len(inside) else len(sample_t)
+        self.metrics = RunningSwarmMetrics(p.n_agents)
+        self.last_index, self.last_r, self.last_v = 0, None, None
+
+    def sample(self, index: int, r: np.ndarray, v: np.ndarray) -> None:
+        self.last_index, self.last_r, self.last_v = index, r, v
+        if index >= self.first:
+            self.metrics.add(r, v)
+
+    def result(self) -> dict | None:
+        if self.metrics.samples == 0:
+            return None
+        return {"start": self.start, "samples": self.metrics.samples,
+                "metrics": self.metrics.result()}
 
 
 def simulate(params: SwarmParams, save_every: int = 1, progress: ProgressFn | None = None,

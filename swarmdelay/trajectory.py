@@ -40,6 +40,9 @@ class Trajectory:
     wall_time : seconds of wall clock spent stepping (NaN when not measured here).
     success, message : whether the run completed; why not.
     extra : what a producer attaches (e.g. the recorder's live analysis under ``"live"``).
+    window_metrics : for a run that kept no agent samples but its last (the simulator's
+        ``keep_states=False``): ``{"start": t, "samples": S, "metrics": ...}``, the spatial
+        metrics of the S samples at times >= t it would have kept; None otherwise.
     """
 
     t: np.ndarray
@@ -54,6 +57,7 @@ class Trajectory:
     success: bool = True
     message: str = "completed"
     extra: dict = field(default_factory=dict)
+    window_metrics: dict | None = None
 
     @property
     def save_every(self) -> int:

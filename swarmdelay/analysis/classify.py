@@ -121,7 +121,8 @@ def velocity_section(t: np.ndarray, com_velocity: np.ndarray):
 
 def classify(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
              positions: np.ndarray, velocities: np.ndarray,
-             lyapunov: tuple[float, float] | None = None) -> Classification:
+             lyapunov: tuple[float, float] | None = None,
+             spatial: dict[str, float] | None = None) -> Classification:
     """Classify the window given (everything passed is taken as post-transient).
 
     Parameters
@@ -130,12 +131,15 @@ def classify(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
     com, com_velocity : (S, 2) R(t) and R'(t)
     positions, velocities : (K, N, 2) agent snapshots in the same window
     lyapunov : optional (lambda_1, stderr) of the same run; enables ``chaotic``
+    spatial : optional :func:`swarm_metrics` of the window computed as the run went
+        (:class:`~swarmdelay.analysis.metrics.RunningSwarmMetrics`); then ``positions``
+        and ``velocities`` are not read
     """
     com_t = np.asarray(com_t, dtype=float)
     com = np.asarray(com, dtype=float)
     comv = np.asarray(com_velocity, dtype=float)
     dt = float(np.median(np.diff(com_t))) if len(com_t) > 1 else 1.0
-    m: dict[str, Any] = dict(swarm_metrics(positions, velocities))
+    m: dict[str, Any] = dict(spatial if spatial is not None else swarm_metrics(positions, velocities))
     m["window"] = [float(com_t[0]), float(com_t[-1])]
 
     steps = np.linalg.norm(np.diff(com, axis=0), axis=1)

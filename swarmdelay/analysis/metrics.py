@@ -40,7 +40,12 @@ def rotation_senses(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray
     """+1 (counter-clockwise), -1 (clockwise) or 0 per agent: the sign of its angular
     momentum about the centre of mass averaged over the samples, 0 when that is below
     ``MIN_ANGULAR_MOMENTUM`` in magnitude."""
-    lm = angular_momenta(positions, velocities).mean(axis=0)
+    return senses_of(angular_momenta(positions, velocities).mean(axis=0))
+
+
+def senses_of(mean_angular_momenta: np.ndarray) -> np.ndarray:
+    """:func:`rotation_senses` from the time-averaged angular momenta (N,)."""
+    lm = mean_angular_momenta
     return np.where(np.abs(lm) < MIN_ANGULAR_MOMENTUM, 0, np.sign(lm)).astype(int)
 
 
@@ -88,20 +93,102 @@ def swarm_metrics(positions: np.ndarray, velocities: np.ndarray,
                                about the centre of mass (time-averaged angular momentum)
         ``n_clusters``         clusters in the last sample (single linkage)
         ``largest_cluster``    agents in the largest cluster, as a fraction of N
+
+    Every mean over samples is the mean of per-sample values (:func:`sample_metrics`), so
+    :class:`RunningSwarmMetrics`, fed the samples one at a time, gives the same bits.
     """
     p, v = _s(positions), _s(velocities)
+    per_sample, lm = sample_metrics(p, v)
+    return metrics_from_samples(per_sample, lm.mean(axis=0), p[-1], cluster_distance)
+
+
+def sample_metrics(positions: np.ndarray, velocities: np.ndarray):
+    """Per sample (S,) arrays ``speed``, ``radius``, ``spread``, ``polarization`` (the
+    means over agents) and the angular momenta (S, N) of samples (S, N, 2)."""
+    p, v = _s(positions), _s(velocities)
     rad = radii(p)
-    senses = rotation_senses(p, v)
-    labels = cluster_labels(p[-1], cluster_distance)
+    per_sample = {"speed": np.linalg.norm(v, axis=-1).mean(axis=1), "radius": rad.mean(axis=1),
+                  "spread": rad.std(axis=1), "polarization": polarization(v)}
+    return per_sample, angular_momenta(p, v)
+
+
+def metrics_from_samples(per_sample: dict, mean_angular_momenta: np.ndarray,
+                         last_positions: np.ndarray,
+                         cluster_distance: float = CLUSTER_DISTANCE) -> dict[str, float]:
+    """:func:`swarm_metrics` from the per-sample values of :func:`sample_metrics`, the
+    time-averaged angular momenta (N,) and the window's last sample (N, 2)."""
+    senses = senses_of(mean_angular_momenta)
+    labels = cluster_labels(last_positions, cluster_distance)
     _, counts = np.unique(labels, return_counts=True)
-    n = p.shape[1]
+    n = len(last_positions)
     return {
-        "mean_speed": float(np.linalg.norm(v, axis=-1).mean()),
-        "ring_radius": float(rad.mean()),
-        "radius_spread": float(rad.std(axis=1).mean()),
-        "polarization": float(polarization(v).mean()),
+        "mean_speed": float(np.mean(per_sample["speed"])),
+        "ring_radius": float(np.mean(per_sample["radius"])),
+        "radius_spread": float(np.mean(per_sample["spread"])),
+        "polarization": float(np.mean(per_sample["polarization"])),
         "frac_ccw": float(np.mean(senses > 0)),
         "frac_cw": float(np.mean(senses < 0)),
         "n_clusters": int(len(counts)),
         "largest_cluster": float(counts.max() / n),
     }
+
+
+class RunningSwarmMetrics:
+    """:func:`swarm_metrics` of a window fed one sample at a time, without keeping the
+    window: 4 doubles per sample, N angular momenta, the last sample and a buffer of at
+    most ``BUFFER_DOUBLES`` doubles (samples analysed in batches, row by row the same
+    arithmetic). Gives the bits of ``swarm_metrics`` of the stacked samples (tested)."""
+
+    #: the batch buffer's size (positions and velocities), about 16 MB
+    BUFFER_DOUBLES = 2_000_000
+
+    def __init__(self, n_agents: int, cluster_distance: float = CLUSTER_DISTANCE):
+        self.cluster_distance = cluster_distance
+        self._per_sample: dict[str, list[np.ndarray]] = {"speed": [], "radius": [], "spread": [],
+                                                         "polarization": []}
+        self._lm_sum = np.zeros(n_agents)   # sum over samples, in order, as mean(axis=0) adds
+        self._buf = np.empty((2, self.buffer_samples(n_agents), n_agents, 2))
+        self._held = 0
+        self._last: np.ndarray | None = None
+        self.samples = 0
+
+    @classmethod
+    def buffer_samples(cls, n_agents: int) -> int:
+        """Samples the batch buffer holds for ``n_agents`` agents."""
+        return max(1, min(64, cls.BUFFER_DOUBLES // (4 * max(n_agents, 1))))
+
+    @classmethod
+    def nbytes_for(cls, n_agents: int, samples: int) -> int:
+        """Bytes held for ``samples`` window samples: the buffer, the angular momenta, the
+        last sample and 4 doubles per sample."""
+        return 8 * ((4 * cls.buffer_samples(n_agents) + 3) * n_agents + 4 * samples)
+
+    def add(self, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Take one sample (N, 2) of positions and velocities (copied)."""
+        self._buf[0, self._held] = positions
+        self._buf[1, self._held] = velocities
+        self._held += 1
+        self.samples += 1
+        if self._held == self._buf.shape[1]:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._held == 0:
+            return
+        p, v = self._buf[0, :self._held], self._buf[1, :self._held]
+        per_sample, lm = sample_metrics(p, v)
+        for key, value in per_sample.items():
+            self._per_sample[key].append(value)
+        for row in lm:
+            self._lm_sum += row
+        self._last = p[-1].copy()
+        self._held = 0
+
+    def result(self) -> dict[str, float]:
+        """The metrics of the samples so far."""
+        self._flush()
+        if self._last is None:
+            raise ValueError("no sample in the window")
+        per_sample = {k: np.concatenate(v) for k, v in self._per_sample.items()}
+        return metrics_from_samples(per_sample, self._lm_sum / self.samples, self._last,
+                                    self.cluster_distance)

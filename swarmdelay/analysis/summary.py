@@ -18,7 +18,8 @@ DEFAULT_TRANSIENT_FRACTION = 0.5
 def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
                 t: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
                 transient: float | None = None,
-                delayed_fraction: np.ndarray | None = None) -> dict[str, Any]:
+                delayed_fraction: np.ndarray | None = None,
+                window_metrics: dict[str, Any] | None = None) -> dict[str, Any]:
     """Classify a run after ``transient`` time units (default: half of it).
 
     Parameters
@@ -26,6 +27,10 @@ def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
     com_t, com, com_velocity : (S,), (S, 2), (S, 2) the CoM series (every step or so)
     t, positions, velocities : (K,), (K, N, 2), (K, N, 2) agent snapshots
     delayed_fraction : (S,) optional, fraction of pairs delivered delayed per CoM sample
+    window_metrics : optional ``{"start": t, "metrics": ...}``, the spatial metrics of the
+        snapshots at times >= t accumulated while the run went (a run that kept no
+        snapshots, see :meth:`~swarmdelay.simulator.Simulator.run`); used when t is this
+        window's start, else the snapshots given are analysed
     """
     com_t = np.asarray(com_t, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -41,8 +46,11 @@ def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
     if ws.sum() < 1:
         ws = np.zeros(len(t), bool)
         ws[-1] = True
+    spatial = None
+    if window_metrics is not None and window_metrics["start"] == t0 + transient:
+        spatial = window_metrics["metrics"]
     c = classify(com_t[w], np.asarray(com)[w], np.asarray(com_velocity)[w],
-                 np.asarray(positions)[ws], np.asarray(velocities)[ws])
+                 np.asarray(positions)[ws], np.asarray(velocities)[ws], spatial=spatial)
     out = c.to_dict()
     out["transient"] = float(transient)
     if delayed_fraction is not None:
@@ -55,4 +63,4 @@ def summarize(result, transient: float | None = None) -> dict[str, Any]:
     """:func:`analyze_run` of a run record (:class:`~swarmdelay.trajectory.Trajectory`)."""
     return analyze_run(result.com_t, result.com, result.com_velocity, result.t,
                        result.positions, result.velocities, transient,
-                       result.delayed_fraction)
+                       result.delayed_fraction, getattr(result, "window_metrics", None))

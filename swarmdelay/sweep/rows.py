@@ -106,7 +106,8 @@ def run_one(params_dict: dict[str, Any], transient: float | None = None,
 
     try:
         result = Simulator(params).run(save_every=SAVE_EVERY, progress=budget if timeout else None,
-                                       progress_every=TIMEOUT_CHECK_EVERY)
+                                       progress_every=TIMEOUT_CHECK_EVERY, keep_states=False,
+                                       transient=transient)
         summary = summarize(result, transient)
     except RunTimeout as exc:
         row.update(status="timeout", error=str(exc), success=False,
