@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -103,9 +104,17 @@ def run(args: argparse.Namespace) -> int:
     live_address = live_from_args(args, params)  # a bad --live fails here, before any work
     from swarmdelay.memory import check_fits
     # without --out or --bag no agent state is kept: the summary's window metrics are
-    # accumulated as the run goes (the same summary, memory bounded whatever t_end)
+    # accumulated as the run goes (the same summary, memory bounded whatever t_end); with
+    # --out alone the kept states stream to memory-mapped files beside it, then the .npz
     keep_states = bool(opts["out"] or opts["bag"])
-    check_fits(params, save_every, common.available_memory(), "swarm simulate", keep_states)
+    to_disk = bool(opts["out"]) and not opts["bag"]
+    check_fits(params, save_every, common.available_memory(), "swarm simulate",
+               keep_states and not to_disk)
+    if to_disk:
+        import shutil
+        from swarmdelay.memory import check_disk
+        check_disk(params, save_every, shutil.disk_usage(Path(opts["out"]).parent).free,
+                   f"--out {opts['out']!r}")
     from swarmdelay.analysis import summarize
     from swarmdelay.simulator import Simulator
     from swarmdelay.trajectory import save_trajectory
@@ -121,10 +130,17 @@ def run(args: argparse.Namespace) -> int:
     feed = observer = None
     if live_address is not None:
         feed, observer = _start_live(live_address, params, args, save_every)
+    spool = None
     try:
         if recorder is None:
+            states = None
+            if to_disk:
+                import tempfile
+                from swarmdelay.simulator import states_on_disk
+                spool = tempfile.mkdtemp(prefix=".swarm-states-", dir=Path(opts["out"]).parent)
+                states = states_on_disk(spool, params, save_every)
             result = sim.run(save_every=save_every, progress=progress,
-                             keep_states=keep_states, transient=opts["transient"],
+                             keep_states=keep_states, transient=opts["transient"], states=states,
                              **({"observer": observer} if observer else {}))
         else:
             result = record_simulation(sim, recorder, save_every=save_every, progress=progress,
@@ -139,6 +155,9 @@ def run(args: argparse.Namespace) -> int:
         if recorder is not None:  # the final summary, as the monitor ends a run
             recorder.status(float(result.com_t[-1]), summary)
     finally:
+        if spool is not None:  # the states are in the .npz now (or the run failed)
+            import shutil
+            shutil.rmtree(spool, ignore_errors=True)
         if recorder is not None:
             recorder.finish()
         if feed is not None:

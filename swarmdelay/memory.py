@@ -5,9 +5,10 @@ The big arrays, for N agents, m = tau/dt delay steps and S kept states:
 * the delay history (:class:`~swarmdelay.history.DelayBuffer`): positions and velocities
   of the last m + 1 grid states, ``(m + 1) N 4`` doubles — 563 MB at N = 10^5 with the
   paper's tau = 1.75, dt = 0.01;
-* the kept states of a run (``swarm simulate --out`` keeps every ``save_every``-th state,
+* the kept states of a run (``swarm simulate --bag`` keeps every ``save_every``-th state,
   the monitor of ``swarm run`` every ``record_every``-th): ``S N 4`` doubles, plus
-  5 doubles per step for the centre-of-mass series. A run that keeps no states
+  5 doubles per step for the centre-of-mass series (``swarm simulate --out`` streams them
+  to memory-mapped files instead: :func:`check_disk`). A run that keeps no states
   (``swarm simulate`` without ``--out``/``--bag``, ``swarm sweep``; ``keep_states=False``)
   holds the CoM series, its last state and the window metrics' accumulator instead:
   ``(4 B + 7) N`` doubles (B <= 64 buffered samples, fewer from N = 7,813 on) plus 4
@@ -72,3 +73,20 @@ def check_fits(params: SwarmParams, keep_every: int, available: int | None,
                           f"{params.delay_steps}, {params.n_steps} steps, keeping every "
                           f"{keep_every}): use fewer agents, a shorter run or a larger save/record interval")
     return est
+
+
+def states_bytes(params: SwarmParams, keep_every: int) -> int:
+    """Bytes of the kept states (positions and velocities) of a run."""
+    return (params.n_steps // max(int(keep_every), 1) + 1) * params.n_agents * 4 * _D
+
+
+def check_disk(params: SwarmParams, keep_every: int, free: int | None, what: str) -> int:
+    """For kept states streamed to disk (``swarm simulate --out``): they are on disk twice
+    while the ``.npz`` is written. Raises :class:`ConfigError` (one line) when that exceeds
+    ``free`` bytes (None: unknown, not checked); returns the bytes needed."""
+    need = 2 * states_bytes(params, keep_every)
+    if free is not None and need > free:
+        raise ConfigError(f"{what} would need about {_gb(need)} of disk (the kept states twice "
+                          f"while the .npz is written), more than the {_gb(free)} free: use a "
+                          f"larger --save-every, fewer agents or a shorter run")
+    return need

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -93,7 +94,8 @@ class Simulator:
     def run(self, n_steps: int | None = None, save_every: int = 1,
             progress: ProgressFn | None = None, progress_every: int = 1000,
             observer: ObserverFn | None = None, keep_states: bool = True,
-            transient: float | None = None) -> Trajectory:
+            transient: float | None = None,
+            states: tuple[np.ndarray, np.ndarray] | None = None) -> Trajectory:
         """Run ``n_steps`` (default ``params.n_steps``) steps, saving every ``save_every``;
         ``observer`` sees every grid state (e.g. to record it as it goes).
 
@@ -104,6 +106,11 @@ class Simulator:
         (:class:`~swarmdelay.analysis.metrics.RunningSwarmMetrics`), in
         ``Trajectory.window_metrics``. ``summarize`` of it with the same transient gives
         the summary of the full run bit for bit; memory does not grow with N x steps.
+
+        ``states``, optional (positions, velocities) arrays of shape
+        (n_steps // save_every + 1, N, 2), receive the kept samples instead of arrays in
+        memory (e.g. memory-mapped files: the run streams to disk); the Trajectory holds
+        them, and the window metrics too, so that summarising does not read them back.
         """
         p = self.params
         n_steps = p.n_steps if n_steps is None else int(n_steps)
@@ -113,9 +120,16 @@ class Simulator:
         n = p.n_agents
         t0 = self.agents.n * p.dt
         sample_t = t0 + p.dt * save_every * np.arange(n_save)
-        window = None if keep_states else _Window(p, t0, n_steps, sample_t, transient)
-        pos = np.empty((n_save if keep_states else 1, n, 2))
-        vel = np.empty_like(pos)
+        window = (_Window(p, t0, n_steps, sample_t, transient)
+                  if not keep_states or states is not None else None)
+        if states is not None:
+            pos, vel = states
+            if not keep_states or pos.shape != (n_save, n, 2) or vel.shape != (n_save, n, 2):
+                raise ValueError(f"states must be two arrays of shape {(n_save, n, 2)} and "
+                                 f"keep_states True")
+        else:
+            pos = np.empty((n_save if keep_states else 1, n, 2))
+            vel = np.empty_like(pos)
         com = np.empty((n_steps + 1, 2))
         comv = np.empty((n_steps + 1, 2))
         frac = np.empty(n_steps + 1)
@@ -136,9 +150,9 @@ class Simulator:
             obs_r, obs_v = r, v
             finite = _means_into(r, v, com, comv, k)
             if k % save_every == 0:
-                if window is None:
+                if keep_states:
                     pos[k // save_every], vel[k // save_every] = r, v
-                elif finite:
+                if window is not None and finite:
                     window.sample(k // save_every, r, v)
             if progress is not None and k % progress_every == 0:
                 progress(k, n_steps)
@@ -154,12 +168,12 @@ class Simulator:
         n_kept = last // save_every + 1
         if progress is not None:
             progress(last, n_steps)
-        if window is None:
-            t_kept, pos, vel, metrics = sample_t[:n_kept], pos[:n_kept], vel[:n_kept], None
+        if keep_states:
+            t_kept, pos, vel = sample_t[:n_kept], pos[:n_kept], vel[:n_kept]
         else:
             t_kept = sample_t[window.last_index:window.last_index + 1]
             pos[0], vel[0] = window.last_r, window.last_v
-            metrics = window.result() if success else None
+        metrics = window.result() if window is not None and success else None
         return Trajectory(
             params=p, t=t_kept, positions=pos, velocities=vel,
             com_t=t0 + p.dt * np.arange(last + 1), com=com[:last + 1], com_velocity=comv[:last + 1],
@@ -193,6 +207,19 @@ class _Window:
             return None
         return {"start": self.start, "samples": self.metrics.samples,
                 "metrics": self.metrics.result()}
+
+
+def states_on_disk(directory: str | Path, params: SwarmParams, save_every: int,
+                   n_steps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Two memory-mapped ``.npy`` files in ``directory`` (positions.npy, velocities.npy)
+    shaped for the kept samples of a run, to pass as ``Simulator.run(states=...)``: the
+    samples go to disk as the run goes, resident memory stays bounded (the kernel writes
+    the pages back and may drop them)."""
+    n_steps = params.n_steps if n_steps is None else int(n_steps)
+    shape = (n_steps // save_every + 1, params.n_agents, 2)
+    d = Path(directory)
+    return tuple(np.lib.format.open_memmap(d / f"{name}.npy", mode="w+", dtype=np.float64,
+                                           shape=shape) for name in ("positions", "velocities"))
 
 
 def simulate(params: SwarmParams, save_every: int = 1, progress: ProgressFn | None = None,

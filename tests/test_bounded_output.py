@@ -71,3 +71,32 @@ def test_swarm_simulate_without_out_prints_the_summary_of_the_full_run(swarm_cmd
                                      check=True, capture_output=True, text=True).stdout)
     for key in ("state", "dynamics", "lock_period", "metrics", "transient"):
         assert bounded[key] == full[key], key
+
+
+def test_states_stream_into_given_files_and_the_npz_equals_the_in_memory_run(swarm_cmd, tmp_path):
+    from swarmdelay.simulator import states_on_disk
+    p = SwarmParams(n_agents=30, t_end=6.0, eps=0.25)
+    full = Simulator(p).run(save_every=4)
+    disk = Simulator(p).run(save_every=4, states=states_on_disk(tmp_path, p, 4))
+    assert isinstance(disk.positions, np.memmap) and disk.window_metrics is not None
+    assert np.array_equal(disk.positions, full.positions) and np.array_equal(disk.velocities, full.velocities)
+    assert json.dumps(summarize(disk), sort_keys=True) == json.dumps(summarize(full), sort_keys=True)
+    out = tmp_path / "cli" / "t.npz"
+    out.parent.mkdir()
+    subprocess.run([*swarm_cmd, "simulate", "--n-agents", "30", "--t-end", "6", "--eps", "0.25",
+                    "--save-every", "4", "--out", str(out), "-q"], check=True, capture_output=True)
+    saved = np.load(out)
+    assert np.array_equal(saved["positions"], full.positions)
+    assert np.array_equal(saved["velocities"], full.velocities)
+    assert sorted(x.name for x in out.parent.iterdir()) == ["t.npz"]   # the spool is gone
+
+
+def test_disk_check_refuses_with_one_line():
+    from swarmdelay.errors import ConfigError
+    from swarmdelay.memory import check_disk, states_bytes
+    p = SwarmParams(n_agents=1000, t_end=1000.0)
+    assert states_bytes(p, 10) == (p.n_steps // 10 + 1) * 1000 * 4 * 8
+    with pytest.raises(ConfigError, match=r"would need about 0\.64 GB of disk") as e:
+        check_disk(p, 10, free=10**8, what="--out 'x.npz'")
+    assert "\n" not in str(e.value)
+    assert check_disk(p, 10, free=None, what="x") == 2 * states_bytes(p, 10)

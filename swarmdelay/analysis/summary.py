@@ -46,11 +46,12 @@ def analyze_run(com_t: np.ndarray, com: np.ndarray, com_velocity: np.ndarray,
     if ws.sum() < 1:
         ws = np.zeros(len(t), bool)
         ws[-1] = True
-    spatial = None
     if window_metrics is not None and window_metrics["start"] == t0 + transient:
-        spatial = window_metrics["metrics"]
-    c = classify(com_t[w], np.asarray(com)[w], np.asarray(com_velocity)[w],
-                 np.asarray(positions)[ws], np.asarray(velocities)[ws], spatial=spatial)
+        spatial, pos_w, vel_w = window_metrics["metrics"], None, None  # samples not read
+    else:
+        spatial, pos_w, vel_w = None, np.asarray(positions)[ws], np.asarray(velocities)[ws]
+    c = classify(com_t[w], np.asarray(com)[w], np.asarray(com_velocity)[w], pos_w, vel_w,
+                 spatial=spatial)
     out = c.to_dict()
     out["transient"] = float(transient)
     if delayed_fraction is not None:
