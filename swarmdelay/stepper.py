@@ -69,6 +69,19 @@ class GroupStepper:
         else:
             self._kappa, self._kappa_col = float(self.kappa), np.empty(0)
         self._stage_v: np.ndarray | None = None
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) the step's functions for the types a step
+        uses, now rather than at step 0: an emulated agent meets them while the network's
+        step timeout runs, and several agent processes compiling at once on a loaded
+        machine took longer than that."""
+        none = np.empty((0, 2))
+        k = np.empty((self.stages, 2, 0, 2))
+        stage_into(none, none, k, 0, self._coefs[0], none, none)
+        acceleration_into(none, none, none, self._a_n, self._q, self._with_rep, self._kappa,
+                          self._kappa_col[:0], none)
+        combine_into(none, none, k, self._b, self.params.dt, none, none)
 
     @property
     def stages(self) -> int:
@@ -95,6 +108,9 @@ class GroupStepper:
     def absorb(self, s: int, attr: np.ndarray, rep: np.ndarray) -> None:
         """Take the coupling sums delivered for stage s (see :mod:`swarmdelay.kernels`)."""
         vs = self._stage_v
+        # one array type for the compiled code (delivered sums may be read-only views of
+        # a message buffer): a copy changes no bit
+        attr, rep = _plain(attr), _plain(rep)
         self._k[s, 0] = vs
         acceleration_into(vs, attr, rep, self._a_n, self._q, self._with_rep, self._kappa,
                           self._kappa_col, self._k[s, 1])
@@ -110,6 +126,13 @@ class GroupStepper:
         self.n += 1
         self._done = 0
         return self.r, self.v
+
+
+def _plain(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous float64 array (copied only when it is not one)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 class NetworkSide:
