@@ -24,7 +24,7 @@ def survey(base: SwarmParams, eps_values: Iterable[float], seeds: Iterable[int],
     for eps in eps_values:
         for seed in seeds:
             p = base.replace(eps=float(eps), seed=int(seed))
-            res = Simulator(p).run(save_every=50, keep_states=False, transient=transient)
+            res = Simulator(p).run(save_every=50)
             s = summarize(res, transient)
             row = {"eps": p.eps, "seed": p.seed, "state": s["state"], "dynamics": s["dynamics"],
                    "lock_period": s["lock_period"], "wall_time_s": res.wall_time}
