@@ -23,10 +23,10 @@ from functools import partial
 import numpy as np
 
 from .history import DelayBuffer
-from .integrators import TABLEAUX, combine, stage_state
+from .integrators import TABLEAUX, combine_into, stage_coefs, stage_into
 from .grid import grid_coupling_sums
 from .kernels import agent_sums_from_positions, coupling_sums
-from .model import acceleration, kappa_array
+from .model import acceleration_into, kappa_array
 from .network import NetworkModel, NetworkStats, history_steps, positions_path
 from .params import SwarmParams
 
@@ -34,10 +34,16 @@ from .params import SwarmParams
 class GroupStepper:
     """The agents' side of the step for agents ``indices`` (any subset of 0..N-1).
 
+    The arithmetic is compiled (:func:`~swarmdelay.integrators.stage_into`,
+    :func:`~swarmdelay.model.acceleration_into`, :func:`~swarmdelay.integrators.combine_into`)
+    and does, element by element, the operations of the numpy expressions
+    :func:`~swarmdelay.integrators.stage_state`, :func:`~swarmdelay.model.acceleration` and
+    :func:`~swarmdelay.integrators.combine` in their order, so the same bits.
+
     Attributes
     ----------
     r, v : (G, 2) float64
-        Positions and velocities at grid index ``n``.
+        Positions and velocities at grid index ``n`` (new arrays every step).
     """
 
     def __init__(self, params: SwarmParams, indices: np.ndarray, positions: np.ndarray,
@@ -50,9 +56,34 @@ class GroupStepper:
         kappa = kappa_array(params)
         self.kappa = kappa[self.indices] if isinstance(kappa, np.ndarray) else kappa
         self.n = 0
-        self._kr: list[np.ndarray] = []
-        self._kv: list[np.ndarray] = []
+        g = self.indices.shape[0]
+        tab = self.tableau
+        # (stage, velocity | acceleration, agent, xy) of the step under way
+        self._k = np.empty((tab.stages, 2, g, 2))
+        self._done = 0
+        self._coefs = stage_coefs(tab, params.dt)
+        self._b = np.array(tab.b, dtype=float)
+        self._a_n = params.a / params.n_agents
+        self._with_rep = params.c_r != 0.0
+        self._q = params.repulsion_factor if self._with_rep else 0.0
+        if isinstance(self.kappa, np.ndarray):
+            self._kappa, self._kappa_col = 1.0, np.ascontiguousarray(self.kappa[:, 0])
+        else:
+            self._kappa, self._kappa_col = float(self.kappa), np.empty(0)
         self._stage_v: np.ndarray | None = None
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) the step's functions for the types a step
+        uses, now rather than at step 0: an emulated agent meets them while the network's
+        step timeout runs, and several agent processes compiling at once on a loaded
+        machine took longer than that."""
+        none = np.empty((0, 2))
+        k = np.empty((self.stages, 2, 0, 2))
+        stage_into(none, none, k, 0, self._coefs[0], none, none)
+        acceleration_into(none, none, none, self._a_n, self._q, self._with_rep, self._kappa,
+                          self._kappa_col[:0], none)
+        combine_into(none, none, k, self._b, self.params.dt, none, none)
 
     @property
     def stages(self) -> int:
@@ -62,29 +93,48 @@ class GroupStepper:
         return self.tableau.c[s]
 
     def stage_state(self, s: int) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and velocities (G, 2) at stage s (call stages in order 0, 1, ...)."""
+        """Positions and velocities (G, 2) at stage s (call stages in order 0, 1, ...);
+        stage 0 returns ``r, v`` themselves."""
         if s == 0:
-            self._kr, self._kv = [], []
-        if s != len(self._kr):
-            raise RuntimeError(f"stage {s} asked before stage {len(self._kr)} was absorbed")
-        rs, vs = stage_state(self.tableau, s, self.r, self.v, self._kr, self._kv, self.params.dt)
+            self._done = 0
+        if s != self._done:
+            raise RuntimeError(f"stage {s} asked before stage {self._done} was absorbed")
+        if s == 0:
+            rs, vs = self.r, self.v
+        else:
+            rs, vs = np.empty_like(self.r), np.empty_like(self.v)
+            stage_into(self.r, self.v, self._k, s, self._coefs[s], rs, vs)
         self._stage_v = vs
         return rs, vs
 
     def absorb(self, s: int, attr: np.ndarray, rep: np.ndarray) -> None:
         """Take the coupling sums delivered for stage s (see :mod:`swarmdelay.kernels`)."""
         vs = self._stage_v
-        self._kr.append(vs)
-        self._kv.append(acceleration(vs, attr, rep, self.params, self.kappa))
+        # one array type for the compiled code (delivered sums may be read-only views of
+        # a message buffer): a copy changes no bit
+        attr, rep = _plain(attr), _plain(rep)
+        self._k[s, 0] = vs
+        acceleration_into(vs, attr, rep, self._a_n, self._q, self._with_rep, self._kappa,
+                          self._kappa_col, self._k[s, 1])
+        self._done = s + 1
 
     def finish(self) -> tuple[np.ndarray, np.ndarray]:
         """Combine the stages: the state at grid index n + 1."""
-        if len(self._kr) != self.stages:
-            raise RuntimeError(f"finish() after {len(self._kr)} of {self.stages} stages")
-        self.r, self.v = combine(self.tableau, self.r, self.v, self._kr, self._kv, self.params.dt)
+        if self._done != self.stages:
+            raise RuntimeError(f"finish() after {self._done} of {self.stages} stages")
+        r, v = np.empty_like(self.r), np.empty_like(self.v)
+        combine_into(self.r, self.v, self._k, self._b, self.params.dt, r, v)
+        self.r, self.v = r, v
         self.n += 1
-        self._kr, self._kv = [], []
+        self._done = 0
         return self.r, self.v
+
+
+def _plain(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous float64 array (copied only when it is not one)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 class NetworkSide:
