@@ -66,11 +66,16 @@ def test_newton_on_a_known_system():
 
 
 def test_circle_special_points_carry_unstable_counts():
-    """A torus point of a circle family: the circles on the two sides differ by two
-    unstable exponents (a complex pair), independently of the locator."""
+    """Torus points of a circle family: the circles on the two sides differ by two
+    unstable exponents (a complex pair), independently of the locator; exactly one of
+    them (tau = 8.41048) makes a circle stable, the others lie on unstable circles."""
     fams = circle_families(MeanFieldParams(a=0.68, tau=8.0, eps=0.1, k=None), "tau", (7.5, 9.0), n_scan=6)
     tori = [s for f in fams for s in f.special if s.kind == "torus"]
-    assert len(tori) == 1
-    t = tori[0]
+    assert len(tori) == 3
+    stabilising = [s for s in tori if min(s.n_unstable_before, s.n_unstable_after) == 0]
+    assert len(stabilising) == 1 and stabilising[0].p == pytest.approx(8.41048, abs=1e-5)
+    for t in tori:
+        assert abs(abs(t.multiplier) - 1.0) == pytest.approx(0.0, abs=1e-12)
+    t = stabilising[0]
     assert abs(t.n_unstable_before - t.n_unstable_after) == 2
     assert abs(abs(t.multiplier) - 1.0) == pytest.approx(0.0, abs=1e-12)

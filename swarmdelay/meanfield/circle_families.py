@@ -28,10 +28,16 @@ import math
 import numpy as np
 
 from .circles import CircularOrbit, circle_equation, circular_orbits
-from .framework import Branch, Point, SpecialPoint, illinois, multiplier_kind, newton
+from .framework import (Branch, Crossing, Point, SpecialPoint, assign_counts, crossings, illinois,
+                        multiplier_kind, newton, track)
 from .params import MeanFieldParams
 
 END_KINDS = ("hopf", "grazing", "translation", "range")
+
+
+#: below this step (relative to the parameter) a crossing that cannot be matched or
+#: located is reported as it is (``located`` False) instead of refining further
+_DS_FOLLOW = 1e-6
 
 
 def _params(base: MeanFieldParams, free: str, value: float) -> MeanFieldParams:
@@ -123,6 +129,10 @@ def _point(base, free, x, t) -> Point:
     par = _params(base, free, x[1])
     orb = CircularOrbit(par, float(x[0]), float(math.sqrt(1.0 - x[0] / math.tan(0.5 * x[0] * par.tau)) / x[0]))
     mu = orb.nontrivial_exponents()
+    count = 12
+    while mu.size and mu[-1].real > 0 and count < 48:
+        count *= 2  # every unstable exponent must be in the list: take more
+        mu = orb.nontrivial_exponents(count, max(48, 2 * count))
     with np.errstate(over="ignore"):
         mults = np.exp(mu * orb.period)
     return Point(orb, float(x[1]), t.copy(), mults[np.argsort(-np.abs(mults), kind="stable")],
@@ -168,7 +178,10 @@ def follow_circle(base: MeanFieldParams, free: str, orbit: CircularOrbit,
         t_new = _tangent(base, free, x_new, t)
         new = _point(base, free, x_new, t_new)
         if locate:
-            _detect(base, free, fam, fam.points[-1], new)
+            floor = ds <= _DS_FOLLOW * max(1.0, abs(x[1]))
+            if not _detect(base, free, fam, fam.points[-1], new, strict=not floor):
+                ds *= 0.5  # the exponents moved too far to be matched: a smaller step
+                continue
         fam.points.append(new)
         x, t = x_new, t_new
         if not lo <= x[1] <= hi:
@@ -181,20 +194,32 @@ def follow_circle(base: MeanFieldParams, free: str, orbit: CircularOrbit,
     return fam
 
 
-def _detect(base, free, fam, a: Point, b: Point) -> None:
-    sides = {"n_unstable_before": a.n_unstable, "n_unstable_after": b.n_unstable}
+def _detect(base, free, fam, a: Point, b: Point, strict: bool = True) -> bool:
+    """Append the special points between branch points a and b to ``fam``: a fold, and
+    every exponent whose real part changes sign (matched from a to b, so a crossing on
+    an already unstable circle is found as well), each located on the chord and carrying
+    the unstable counts on its two sides. Returns False (and appends nothing) when the
+    exponents could not be matched consistently, or (``strict``) a crossing could not be
+    located (a sign that two exponents were swapped by the matching): the caller then
+    takes a smaller step."""
+    cross, complete = crossings(a.exponents, b.exponents, np.real)
+    if not complete and strict:
+        return False
     fold = a.tangent[1] * b.tangent[1] < 0
+    events, fold_shift = [], 0
+    for c in cross:
+        if c.weight == 1 and fold:
+            fold_shift += c.shift  # a real exponent through 0 at a fold is the fold itself
+            continue
+        events.append(_locate_crossing(base, free, a, b, c))
+        if strict and not events[-1][2].located:
+            return False
     if fold:
-        fam.special.append(_locate_fold(base, free, a, b, **sides))
-    for kind in ("torus", "period_doubling", "branch_point"):
-        ma, mb = critical_exponent(a, kind), critical_exponent(b, kind)
-        if ma is None or mb is None or ma.real * mb.real > 0:
-            continue
-        if kind == "branch_point" and fold:
-            continue
-        sp_ = _locate_crossing(base, free, a, b, kind, ma, mb, **sides)
-        if sp_ is not None:
-            fam.special.append(sp_)
+        s_fold, sp_ = _locate_fold(base, free, a, b)
+        events.append((s_fold, fold_shift, sp_))
+    assign_counts(events, a.n_unstable)
+    fam.special.extend(sp_ for _, _, sp_ in sorted(events, key=lambda e: e[0]))
+    return True
 
 
 def _on_chord(base, free, a: Point, b: Point, s: float):
@@ -206,21 +231,33 @@ def _on_chord(base, free, a: Point, b: Point, s: float):
     return x
 
 
-def _locate_crossing(base, free, a, b, kind, ma, mb, tol=1e-13, **sides):
+def _locate_crossing(base, free, a, b, c: Crossing, tol=1e-13):
+    """(s, shift, special point) of the crossing c on the chord from a to b: Illinois on
+    Re mu of the exponent followed from c.before to c.after."""
+    upper = c.weight == 2
+
     def g(s):
         x = _on_chord(base, free, a, b, s)
         if x is None:
             return float("nan"), None
         pt = _point(base, free, x, a.tangent)
-        mu = critical_exponent(pt, kind)
+        mu = track(pt.exponents, c.before + s * (c.after - c.before), upper=upper)
         return (float("nan"), None) if mu is None else (mu.real, (pt, mu))
-    res = illinois(g, ma.real, mb.real, tol=tol, scale=abs(b.p - a.p))
-    if res.payload is None:
-        return None
-    pt, mu = res.payload
-    if abs(mu.real) > 1e-8 * max(1.0, abs(mu)):
-        return None  # the critical exponent changed identity: no crossing bracketed
-    return _circle_special(kind, pt, free, mu, **sides)
+    res = illinois(g, c.before.real, c.after.real, tol=tol, scale=abs(b.p - a.p))
+    if res.payload is not None and res.success:
+        pt, mu = res.payload
+        if abs(mu.real) <= 1e-8 * max(1.0, abs(mu)):
+            return res.s, c.shift, _circle_special(_kind(pt, mu), pt, free, mu)
+    # not located: reported at the nearer branch point
+    near, mu, s = (a, c.before, 0.0) if abs(c.before.real) < abs(c.after.real) else (b, c.after, 1.0)
+    sp_ = _circle_special(_kind(near, mu), near, free, mu)
+    sp_.located = False
+    return s, c.shift, sp_
+
+
+def _kind(pt: Point, mu: complex) -> str:
+    with np.errstate(over="ignore"):
+        return multiplier_kind(complex(np.exp(mu * pt.orbit.period)))
 
 
 def _F_w(base, free, x) -> float:
@@ -228,23 +265,25 @@ def _F_w(base, free, x) -> float:
 
 
 def _locate_fold(base, free, a, b, tol=1e-13, **sides):
-    """dp/ds = 0 on the curve, i.e. dF/dw = 0: Illinois secant on dF/dw along the chord."""
+    """dp/ds = 0 on the curve, i.e. dF/dw = 0: Illinois secant on dF/dw along the chord.
+    Returns (chord position s, special point)."""
     xa = np.array([a.orbit.omega, a.p])
     xb = np.array([b.orbit.omega, b.p])
 
     def g(s):
         x = _on_chord(base, free, a, b, s)
         return (float("nan"), None) if x is None else (_F_w(base, free, x), x)
-    best = illinois(g, _F_w(base, free, xa), _F_w(base, free, xb), tol=tol,
-                    scale=float(np.linalg.norm(xb - xa))).payload
+    res = illinois(g, _F_w(base, free, xa), _F_w(base, free, xb), tol=tol,
+                   scale=float(np.linalg.norm(xb - xa)))
+    best, s_fold = res.payload, res.s
     located = best is not None
     if best is None:
-        best = xa if abs(a.tangent[1]) < abs(b.tangent[1]) else xb
+        best, s_fold = (xa, 0.0) if abs(a.tangent[1]) < abs(b.tangent[1]) else (xb, 1.0)
     pt = _point(base, free, best, a.tangent)
     mu = min(pt.exponents, key=lambda m: abs(m))
     sp_ = _circle_special("fold", pt, free, complex(mu), **sides)
     sp_.located = located
-    return sp_
+    return s_fold, sp_
 
 
 def circle_families(base: MeanFieldParams, free: str, p_range: tuple[float, float],

@@ -196,6 +196,90 @@ def multiplier_kind(lam: complex, tol: float = 1e-7) -> str:
 
 
 @dataclass
+class Crossing:
+    """One eigenvalue through the stability boundary between two branch points.
+
+    ``before``/``after`` are the matched values (exponents or multipliers) at the two
+    points, ``weight`` 2 for a complex pair (reported once, by its upper member) and 1
+    for a real one, ``direction`` +1 when it leaves the stable side, -1 when it enters.
+    """
+
+    before: complex
+    after: complex
+    weight: int
+    direction: int
+
+    @property
+    def shift(self) -> int:
+        """Change of the unstable count across this crossing."""
+        return self.weight * self.direction
+
+
+def crossings(va, vb, growth: Callable[[np.ndarray], np.ndarray], real_tol: float = 1e-7
+              ) -> tuple[list[Crossing], bool]:
+    """Every eigenvalue that changes side between two branch points.
+
+    ``va``, ``vb``: the eigenvalues (exponents or multipliers, conjugate pairs complete)
+    at the two points; ``growth(v)`` is > 0 on the unstable side (Re mu, or |lambda| - 1).
+    The two sets are matched one to one by least total distance (an assignment problem,
+    so nearby eigenvalues are followed and none is counted twice); a matched pair whose
+    growth changes sign is a crossing. Of a complex pair only the member in the upper
+    half plane is returned (weight 2). The second value says whether the crossings
+    account for the whole change of the unstable count (False: the step was too coarse
+    to follow the eigenvalues, e.g. a pair met the real axis while crossing).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    va = np.asarray(va, dtype=complex).ravel()
+    vb = np.asarray(vb, dtype=complex).ravel()
+    n = min(va.size, vb.size)
+    # keep the n values of each side nearest the boundary (the lists may be truncated)
+    va = va[np.argsort(-growth(va), kind="stable")[:n]]
+    vb = vb[np.argsort(-growth(vb), kind="stable")[:n]]
+    ga, gb = growth(va), growth(vb)
+    out: list[Crossing] = []
+    total = 0
+    if n:
+        rows, cols = linear_sum_assignment(np.abs(va[:, None] - vb[None, :]))
+        for i, j in zip(rows, cols):
+            if (ga[i] > 0) == (gb[j] > 0):
+                continue
+            direction = 1 if gb[j] > 0 else -1
+            total += direction
+            lo, hi = va[i].imag, vb[j].imag
+            scale = max(1.0, abs(va[i]), abs(vb[j]))
+            if lo < -real_tol * scale and hi < -real_tol * scale:
+                continue  # the lower member of a pair: its upper member reports it
+            pair = lo > real_tol * scale and hi > real_tol * scale
+            out.append(Crossing(complex(va[i]), complex(vb[j]), 2 if pair else 1, direction))
+    n_a, n_b = int(np.sum(growth(va) > 0)), int(np.sum(growth(vb) > 0))
+    complete = total == n_b - n_a and sum(c.shift for c in out) == n_b - n_a
+    return out, complete
+
+
+def track(values, guess: complex, growth: Callable[[np.ndarray], np.ndarray] | None = None,
+          upper: bool = False) -> complex | None:
+    """The value nearest ``guess`` (in the upper half plane when ``upper``), to follow
+    one crossing eigenvalue while a locator moves along the chord."""
+    v = np.asarray(values, dtype=complex).ravel()
+    if upper:
+        v = v[v.imag >= 0]
+    if v.size == 0:
+        return None
+    return complex(v[np.argmin(np.abs(v - guess))])
+
+
+def assign_counts(events: list[tuple[float, int, "SpecialPoint"]], n_start: int) -> None:
+    """Unstable counts on either side of special points met between two branch points:
+    ``events`` are (chord position s in [0, 1], shift of the count, special point); in
+    order of s the count starts at ``n_start`` and moves by each shift."""
+    n = n_start
+    for _, shift, sp_ in sorted(events, key=lambda e: e[0]):
+        sp_.n_unstable_before, sp_.n_unstable_after = n, n + shift
+        n += shift
+
+
+@dataclass
 class Point:
     """One point of a branch.
 
@@ -292,6 +376,7 @@ class SpecialPoint:
         else:
             d["block"], d["located"] = self.block, self.located
         d["critical_multiplier"] = _pair(self.multiplier)
+        d["n_unstable_before"], d["n_unstable_after"] = self.n_unstable_before, self.n_unstable_after
         if "multipliers" not in d:
             mults = [] if self.multipliers is None else self.multipliers
             d["multipliers"] = [_pair(m) for m in mults]
@@ -320,11 +405,10 @@ class Branch:
 
     def joined(self, other: "Branch") -> "Branch":
         """This branch reversed, then ``other`` (two continuations both ways from one
-        start point); special points sorted by the free parameter, the unstable counts
-        of this branch's special points swapped to the joined order."""
+        start point); special points in the order of the joined branch (which is the
+        order of the free parameter only where the branch has no fold), the unstable
+        counts of this branch's special points swapped to the joined order."""
         for sp_ in self.special:
             sp_.n_unstable_before, sp_.n_unstable_after = sp_.n_unstable_after, sp_.n_unstable_before
-        br = Branch(self.free, self.points[::-1] + other.points[1:], self.special + other.special,
-                    f"down: {self.message}; up: {other.message}", self.success and other.success)
-        br.special.sort(key=lambda s: s.p)
-        return br
+        return Branch(self.free, self.points[::-1] + other.points[1:], self.special[::-1] + other.special,
+                      f"down: {self.message}; up: {other.message}", self.success and other.success)
