@@ -18,14 +18,18 @@ def test_circle_torus_point_is_on_the_unit_circle_by_both_methods():
     fams = circle_families(MeanFieldParams(a=0.68, tau=8.0, eps=0.1, k=None), "tau", (7.5, 9.0), n_scan=6)
     tori = [s for f in fams for s in f.special if s.kind == "torus"]
     folds = [s for f in fams for s in f.special if s.kind == "fold"]
-    assert len(tori) == 1 and len(folds) == 1
-    t = tori[0]
-    assert abs(abs(t.multiplier) - 1.0) < 1e-12 and abs(t.multiplier.imag) > 1e-3
-    # the general method (collocation monodromy of the circle) agrees
-    fr = floquet(t.orbit, Mesh.uniform(40, 7))
-    crit = fr.nontrivial[np.argmin(np.abs(np.abs(fr.nontrivial) - 1.0))]
-    assert abs(abs(crit) - 1.0) < 1e-9
-    assert abs(crit - t.multiplier) < 1e-9 or abs(crit - t.multiplier.conjugate()) < 1e-9
+    # three pairs cross on this family (two on circles already unstable); one stabilises it
+    assert len(tori) == 3 and len(folds) == 1
+    for t in tori:
+        assert abs(abs(t.multiplier) - 1.0) < 1e-12 and abs(t.multiplier.imag) > 1e-3
+        # the general method (collocation monodromy of the circle) agrees
+        fr = floquet(t.orbit, Mesh.uniform(40, 7))
+        crit = fr.nontrivial[np.argmin(np.abs(fr.nontrivial - t.multiplier))]
+        assert abs(abs(crit) - 1.0) < 1e-9
+        assert abs(crit - t.multiplier) < 1e-9
+        # and so does its count of multipliers outside the unit circle, on either side
+        assert fr.n_unstable in (t.n_unstable_before, t.n_unstable_after)
+    t = [s for s in tori if min(s.n_unstable_before, s.n_unstable_after) == 0][0]
     # stable above, unstable below (on the circles' family through the torus point)
     tau_t = t.orbit.params.tau
     for dtau, stable in ((-0.05, False), (0.05, True)):

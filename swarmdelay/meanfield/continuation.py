@@ -35,7 +35,8 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError
 from .floquet import floquet
-from .framework import KINDS, Branch, Point, SpecialPoint, illinois, multiplier_kind  # noqa: F401 (KINDS re-exported)
+from .framework import (KINDS, Branch, Crossing, Point, SpecialPoint, assign_counts,  # noqa: F401 (KINDS re-exported)
+                        crossings, illinois, multiplier_kind, track)
 from .orbits import ConvergenceError, OrbitSystem, PeriodicOrbit, newton, remesh
 from .params import CollocationSettings, ContinuationSettings
 
@@ -98,9 +99,6 @@ class _Stepper:
             return np.array([np.dot(Wd, z - z_pred)]), Wd[None, :]
         return newton(self.system, z_pred, self.coll.tol, self.coll.max_iter, extra=extra)
 
-
-def _crossing_kind(lam: complex) -> str:
-    return multiplier_kind(lam, _REAL_TOL)
 
 
 def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
@@ -217,61 +215,46 @@ def continue_orbit(orbit: PeriodicOrbit, free: str = "tau",
     return branch
 
 
-def _nearest(mults, blocks, block, kind=None):
-    """The nontrivial multiplier of ``block`` (and ``kind``) nearest the unit circle."""
-    best = None
-    for lam, b in zip(mults, blocks):
-        lam = complex(lam)
-        if b != block or (kind is not None and _crossing_kind(lam) != kind):
-            continue
-        if kind == "torus" and lam.imag < 0:
-            continue
-        if best is None or abs(abs(lam) - 1.0) < abs(abs(best) - 1.0):
-            best = lam
-    return best
-
-
-def _n_out(pt: Point, block: str) -> int:
-    return int(np.sum((np.abs(pt.multipliers) > 1.0) & (pt.blocks == block)))
+def _growth(lam):
+    return np.abs(lam) - 1.0
 
 
 def _detect(st: _Stepper, a: Point, b: Point, za, zb, ta, tb,
             settings: ContinuationSettings) -> list[SpecialPoint]:
-    """Special points between two consecutive branch points (see module docstring)."""
-    found = []
-    sides = {"n_unstable_before": a.n_unstable, "n_unstable_after": b.n_unstable}
+    """Special points between two consecutive branch points (see module docstring):
+    a fold, and every multiplier (per block) that crosses the unit circle, matched from
+    a to b so that crossings on already unstable orbits are found too; each carries the
+    unstable counts on its two sides."""
     fold = a.tangent_p * b.tangent_p < 0
+    events, fold_shift = [], 0
+    for block in sorted(set(a.blocks) | set(b.blocks)):
+        cross, complete = crossings(a.multipliers[a.blocks == block], b.multipliers[b.blocks == block],
+                                    _growth, _REAL_TOL)
+        for c in cross:
+            kind = "torus" if c.weight == 2 else \
+                ("period_doubling" if c.before.real + c.after.real < 0 else "branch_point")
+            if kind == "branch_point" and fold:
+                fold_shift += c.shift  # a real multiplier through +1 at a fold is the fold itself
+                continue
+            s_, sp_ = _locate_crossing(st, za, zb, c, kind, block, settings)
+            if sp_ is None:  # not located: reported at the nearer point
+                near, lam, s_ = (a, c.before, 0.0) if abs(_growth(c.before)) < abs(_growth(c.after)) \
+                    else (b, c.after, 1.0)
+                sp_ = SpecialPoint(kind, near.orbit, st.free, lam, near.multipliers, block=block,
+                                   located=False)
+            if not complete:
+                sp_.located = False  # the multipliers could not all be followed here
+            events.append((s_, c.shift, sp_))
     if fold:
-        sp_ = _locate_fold(st, za, zb, ta, settings)
+        s_, sp_ = _locate_fold(st, za, zb, ta, settings)
         if sp_ is None:
-            near = a if abs(a.tangent_p) < abs(b.tangent_p) else b
+            near, s_ = (a, 0.0) if abs(a.tangent_p) < abs(b.tangent_p) else (b, 1.0)
             lam = complex(near.multipliers[np.argmin(np.abs(near.multipliers - 1.0))]) \
                 if near.multipliers.size else 1.0 + 0j
             sp_ = SpecialPoint("fold", near.orbit, st.free, lam, near.multipliers, located=False)
-        found.append(sp_)
-    for block in sorted(set(a.blocks) | set(b.blocks)):
-        na, nb = _n_out(a, block), _n_out(b, block)
-        if na == nb:
-            continue
-        # the crossing multiplier is the one nearest the circle on the unstable side
-        after = b if nb > na else a
-        lam = _nearest(after.multipliers, after.blocks, block)
-        kind = _crossing_kind(lam)
-        if kind == "branch_point" and fold:
-            continue  # a real multiplier through +1 at a fold is the fold itself
-        la = _nearest(a.multipliers, a.blocks, block, kind)
-        lb = _nearest(b.multipliers, b.blocks, block, kind)
-        sp_ = None
-        if la is not None and lb is not None and (abs(la) - 1.0) * (abs(lb) - 1.0) < 0:
-            sp_ = _locate_crossing(st, za, zb, abs(la) - 1.0, abs(lb) - 1.0, kind, block, settings)
-        if sp_ is None:  # not bracketed by one multiplier: report at the nearer point
-            near = a if abs(abs(la or 0) - 1) < abs(abs(lb or 0) - 1) else b
-            sp_ = SpecialPoint(kind, near.orbit, st.free, lam, near.multipliers, block=block,
-                               located=False)
-        found.append(sp_)
-    for sp_ in found:
-        sp_.n_unstable_before, sp_.n_unstable_after = sides["n_unstable_before"], sides["n_unstable_after"]
-    return found
+        events.append((s_, fold_shift, sp_))
+    assign_counts(events, a.n_unstable)
+    return [sp_ for _, _, sp_ in sorted(events, key=lambda e: e[0])]
 
 
 def _point_on_chord(st: _Stepper, za, zb, sigma):
@@ -285,29 +268,33 @@ _LOCATE_FAILURES = (ConvergenceError, RuntimeError, np.linalg.LinAlgError)
 
 
 def _locate(fun, fa, fb, za, zb, settings):
-    """The shared locator on the chord from za to zb; None when it fails."""
+    """The shared locator on the chord from za to zb: (s, payload), payload None when
+    it fails."""
     try:
         res = illinois(fun, fa, fb, tol=settings.locate_tol, scale=abs(zb[-1] - za[-1]),
                        ftol=1e-13, max_iter=40)
     except _LOCATE_FAILURES:
-        return None
-    return res.payload if res.success else None
+        return math.nan, None
+    return (res.s, res.payload) if res.success else (math.nan, None)
 
 
-def _locate_crossing(st, za, zb, fa, fb, kind, block, settings):
+def _locate_crossing(st, za, zb, c: Crossing, kind, block, settings):
+    """(s, special point or None) of crossing c: Illinois on |lambda| - 1 of the
+    multiplier followed from c.before to c.after along the chord."""
     def fun(sigma):
         z = _point_on_chord(st, za, zb, sigma)
         orb = st.system.orbit(z)
         mults, blocks, _ = stability(orb)
-        lam = _nearest(mults, blocks, block, kind)
+        lam = track(mults[blocks == block], c.before + sigma * (c.after - c.before),
+                    upper=c.weight == 2)
         if lam is None:
             return float("nan"), None
         return abs(lam) - 1.0, (orb, mults, lam)
-    res = _locate(fun, fa, fb, za, zb, settings)
+    s_, res = _locate(fun, _growth(c.before), _growth(c.after), za, zb, settings)
     if res is None:
-        return None
+        return s_, None
     orb, mults, lam = res
-    return SpecialPoint(kind, orb, st.free, lam, mults, block=block)
+    return s_, SpecialPoint(kind, orb, st.free, lam, mults, block=block)
 
 
 def _locate_fold(st, za, zb, ta, settings):
@@ -319,10 +306,10 @@ def _locate_fold(st, za, zb, ta, settings):
     try:
         tb = st.tangent(zb, ta)
     except _LOCATE_FAILURES:
-        return None
-    orb = _locate(fun, ta[-1], tb[-1], za, zb, settings)
+        return math.nan, None
+    s_, orb = _locate(fun, ta[-1], tb[-1], za, zb, settings)
     if orb is None:
-        return None
+        return s_, None
     mults, blocks, _ = stability(orb)
     lam = complex(mults[np.argmin(np.abs(mults - 1.0))]) if mults.size else 1.0 + 0j
-    return SpecialPoint("fold", orb, st.free, lam, mults)
+    return s_, SpecialPoint("fold", orb, st.free, lam, mults)

@@ -87,7 +87,7 @@ def _correct(params: MeanFieldParams, tau0: float, w0: float, mu0: complex,
 
 def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
                 progress: Callable[[int, int], None] | None = None,
-                n_scan: int = 24) -> list[Branch]:
+                n_scan: int = 24, stabilising_only: bool = True) -> list[Branch]:
     """Curves of torus points of circles over ``a_values`` (increasing or decreasing),
     each a :class:`~.framework.Branch` in a whose points are torus
     :class:`~.framework.SpecialPoint` objects (``message`` says where a curve ended early).
@@ -102,6 +102,11 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     progress : callable(done, total), optional
     n_scan : int
         Delays scanned for circles at the first a value.
+    stabilising_only : bool
+        Follow only the torus points where a circle gains or loses stability (no other
+        unstable exponent on one side: the paper's Fig. 8 and the locus of attractors);
+        False follows also those on circles that stay unstable (the families report
+        both, with their unstable counts).
     """
     a_values = [float(a) for a in a_values]
     total = len(a_values)
@@ -110,6 +115,8 @@ def torus_locus(base: MeanFieldParams, a_values, tau_range: tuple[float, float],
     for fam in fams:
         for sp in fam.special:
             if sp.kind != "torus":
+                continue
+            if stabilising_only and min(sp.n_unstable_before, sp.n_unstable_after) != 0:
                 continue
             o = sp.orbit
             if any(abs(c.points[0].orbit.params.tau - o.params.tau) < 1e-8 for c in curves):
