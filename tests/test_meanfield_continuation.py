@@ -92,6 +92,8 @@ def test_galloping_fold_and_line_branch_point():
     assert len(bps) == 1 and bps[0].block == "transverse"
     assert abs(abs(bps[0].critical) - 1.0) < 1e-8
     assert 1.93 < bps[0].orbit.params.tau < 1.96
+    # stable before, one unstable (transverse) multiplier after
+    assert (bps[0].n_unstable_before, bps[0].n_unstable_after) == (0, 1)
     before = [q for q in br.points if q.p < bps[0].orbit.params.tau - 1e-3]
     after = [q for q in br.points if q.p > bps[0].orbit.params.tau + 1e-3]
     assert all(q.stable for q in before) and not any(q.stable for q in after)

@@ -188,12 +188,16 @@ def _starts(params: MeanFieldParams):
     return out
 
 
-def search_point(params: MeanFieldParams, settings: SearchSettings = SearchSettings()) -> list[dict]:
-    """Every start at one parameter point, simulated and classified; the irregular ones
-    and the modulated rotations get the largest Lyapunov exponent and the 0-1 K."""
+def search_point(params: MeanFieldParams, settings: SearchSettings = SearchSettings(),
+                 only: str | None = None) -> list[dict]:
+    """Every start at one parameter point (or only the one named ``only``), simulated and
+    classified; the irregular ones and the modulated rotations get the largest Lyapunov
+    exponent and the 0-1 K."""
     sim = SimulationSettings(dt=settings.dt, t_end=settings.t_end, transient=settings.t_end / 2)
     rows = []
     for name, hist in _starts(params):
+        if only is not None and name.split(" stable")[0].split(" unstable")[0] != only.split(" stable")[0].split(" unstable")[0]:
+            continue
         run = simulate(params, sim, hist)
         w = run.window()
         row = {"a": params.a, "tau": params.tau, "eps": params.eps, "k": params.k, "start": name,
