@@ -124,3 +124,32 @@ def test_counts_against_the_argument_principle(secondary_family):
             assert abs(orb.omega - s.orbit.omega) < 1e-2
             sides.add(unstable_roots(orb))
         assert sides == {s.n_unstable_before, s.n_unstable_after}
+
+
+def test_transverse_multiplier_of_an_unstable_line_orbit_by_direct_integration():
+    """Beyond its branch point (tau = 2.0 > 1.9416) the line orbit a=0.68, eps=0.1,
+    k=100 is unstable across the line; the dominant transverse multiplier of the
+    collocation monodromy equals the growth per period of a small transverse
+    perturbation in a direct RK4 simulation of the planar mean field (a second method).
+    Sampling y at one phase each period, y_j = A lambda^j + B (+ decaying modes): the
+    ratio of consecutive differences is lambda."""
+    from swarmdelay.meanfield import CollocationSettings, SimulationSettings, floquet
+    from swarmdelay.meanfield.families import seed_orbit
+    from swarmdelay.meanfield.integrate import simulate
+    orb = seed_orbit(MeanFieldParams(a=0.68, tau=2.0, eps=0.1, k=100.0), CollocationSettings(intervals=60, degree=7))
+    lam = floquet(orb, block="transverse").nontrivial[0]
+    assert abs(lam.imag) < 1e-9 and lam.real > 1.2
+    dt = 0.001
+
+    def hist(t):
+        R, V = orb.history(t)
+        R2, V2 = np.zeros((t.size, 2)), np.zeros((t.size, 2))
+        R2[:, 0], V2[:, 0] = R[:, 0], V[:, 0]
+        R2[:, 1], V2[:, 1] = 1e-10 * np.cos(0.3 * t), -3e-11 * np.sin(0.3 * t)
+        return R2, V2
+    run = simulate(orb.params, SimulationSettings(dt=dt, t_end=40 * orb.period, transient=0.0), hist)
+    y = np.interp(np.arange(40) * orb.period, run.t, run.R[:, 1])
+    dy = np.diff(y)
+    ratio = dy[1:] / dy[:-1]
+    assert np.max(np.abs(run.R[:, 1])) < 1e-4          # still linear
+    assert ratio[-5:] == pytest.approx(lam.real, abs=2e-3)
