@@ -152,4 +152,4 @@ def test_transverse_multiplier_of_an_unstable_line_orbit_by_direct_integration()
     dy = np.diff(y)
     ratio = dy[1:] / dy[:-1]
     assert np.max(np.abs(run.R[:, 1])) < 1e-4          # still linear
-    assert ratio[-5:] == pytest.approx(lam.real, abs=2e-3)
+    assert ratio[-5:] == pytest.approx(lam.real, abs=2e-5)   # measured: 1e-6
