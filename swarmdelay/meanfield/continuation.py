@@ -22,7 +22,11 @@ their two blocks, along and across the line). Between consecutive points:
 
 each located by the secant (Illinois) method on ``|lambda| - 1`` of the crossing
 multiplier, on points corrected perpendicular to the chord between the two branch
-points (:func:`~.framework.illinois`, the locator every continuation here uses).
+points (:func:`~.framework.illinois`, the locator every continuation here uses). The
+multipliers of the two points are matched one to one per block
+(:func:`~.framework.crossings`), so every crossing is found, on unstable orbits too, and
+each special point carries the unstable counts on its two sides (a step with several
+crossings is split at the located points, :func:`~.framework.assign_counts`).
 """
 from __future__ import annotations
 

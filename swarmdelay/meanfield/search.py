@@ -188,6 +188,11 @@ def _starts(params: MeanFieldParams):
     return out
 
 
+def _start_key(name: str) -> str:
+    """A start's name without its stability word (``circle w=... rho=...`` or ``line``)."""
+    return name.replace(" unstable", "").replace(" stable", "")
+
+
 def search_point(params: MeanFieldParams, settings: SearchSettings = SearchSettings(),
                  only: str | None = None) -> list[dict]:
     """Every start at one parameter point (or only the one named ``only``), simulated and
@@ -196,7 +201,7 @@ def search_point(params: MeanFieldParams, settings: SearchSettings = SearchSetti
     sim = SimulationSettings(dt=settings.dt, t_end=settings.t_end, transient=settings.t_end / 2)
     rows = []
     for name, hist in _starts(params):
-        if only is not None and name.split(" stable")[0].split(" unstable")[0] != only.split(" stable")[0].split(" unstable")[0]:
+        if only is not None and _start_key(name) != _start_key(only):
             continue
         run = simulate(params, sim, hist)
         w = run.window()
