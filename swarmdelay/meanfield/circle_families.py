@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
+from .characteristic import newton_root
 from .circles import CircularOrbit, circle_equation, circular_orbits
 from .framework import (Branch, Crossing, Point, SpecialPoint, assign_counts, crossings, illinois,
                         multiplier_kind, newton, track)
@@ -233,20 +234,27 @@ def _on_chord(base, free, a: Point, b: Point, s: float):
 
 def _locate_crossing(base, free, a, b, c: Crossing, tol=1e-13):
     """(s, shift, special point) of the crossing c on the chord from a to b: Illinois on
-    Re mu of the exponent followed from c.before to c.after."""
-    upper = c.weight == 2
-
+    Re mu of the exponent followed from c.before to c.after. Along the chord the exponent
+    is followed by Newton's method on det Delta alone (from the interpolated guess); at
+    the located point the full set of exponents is computed and must contain it."""
     def g(s):
         x = _on_chord(base, free, a, b, s)
         if x is None:
             return float("nan"), None
-        pt = _point(base, free, x, a.tangent)
-        mu = track(pt.exponents, c.before + s * (c.after - c.before), upper=upper)
-        return (float("nan"), None) if mu is None else (mu.real, (pt, mu))
+        par = _params(base, free, x[1])
+        orb = CircularOrbit(par, float(x[0]), float(math.sqrt(1.0 - x[0] / math.tan(0.5 * x[0] * par.tau)) / x[0]))
+        guess = c.before + s * (c.after - c.before)
+        mu, ok = newton_root(orb.characteristic_matrix, guess)
+        if not ok or abs(mu - guess) > 0.5 * abs(c.after - c.before) + 1e-3:
+            return float("nan"), None
+        return mu.real, (x, mu)
     res = illinois(g, c.before.real, c.after.real, tol=tol, scale=abs(b.p - a.p))
     if res.payload is not None and res.success:
-        pt, mu = res.payload
-        if abs(mu.real) <= 1e-8 * max(1.0, abs(mu)):
+        x, mu = res.payload
+        pt = _point(base, free, x, a.tangent)
+        full = track(pt.exponents, mu, upper=c.weight == 2)
+        if full is not None and abs(full - mu) < 1e-8 * max(1.0, abs(mu)) \
+                and abs(mu.real) <= 1e-8 * max(1.0, abs(mu)):
             return res.s, c.shift, _circle_special(_kind(pt, mu), pt, free, mu)
     # not located: reported at the nearer branch point
     near, mu, s = (a, c.before, 0.0) if abs(c.before.real) < abs(c.after.real) else (b, c.after, 1.0)
