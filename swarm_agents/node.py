@@ -16,7 +16,7 @@ from swarm_ros import protocol as wire
 from swarm_ros.settings import RunSettings
 from swarmdelay.kernels import agent_sums_from_branches, agent_sums_from_positions
 from swarmdelay.params import SwarmParams
-from swarmdelay.recording.topics import TABLES_TOPIC, UP_TOPIC, down_topic
+from swarmdelay.recording.topics import UP_TOPIC, down_topic
 from swarmdelay.stepper import GroupStepper
 
 HELLO_EVERY = 0.5
@@ -32,12 +32,16 @@ class AgentGroupNode(Node):
     indices : (G,) agent indices of this group
     positions, velocities : (G, 2) their state at t = 0
     qos : QoS profile of the UP publisher (subscriptions use ``swarm_ros.qos.LOCKSTEP_IN``)
+    tables : where the sender tables come from: "embedded" (inside this group's
+        deliveries), "none" (delivery "sums" needs none) or "shared" (the broadcast,
+        which the process subscribes to once for all its nodes and hands over with
+        :meth:`take_tables`; ``tables_matched`` says whether that subscription is matched)
     node_options : passed to ``rclpy.node.Node`` (context, lean options)
     """
 
     def __init__(self, params: SwarmParams, settings: RunSettings, group: int,
                  indices: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
-                 qos, **node_options):
+                 qos, tables: str = "embedded", tables_matched=None, **node_options):
         super().__init__(f"swarm_agents_g{group}", **node_options)
         self.params = params
         self.settings = settings
@@ -52,20 +56,23 @@ class AgentGroupNode(Node):
         self.exit_code = 0
         self.rejected = 0
         self._rs = None
+        self._a = self.stepper.tableau.a
+        self._sent_upto = -1     # last stage of this step whose position the network has
+        self._last_up = b""      # the last UP (repeated as the hello)
         self.pub = self.create_publisher(UInt8MultiArray, UP_TOPIC, qos)
         from swarm_ros.qos import LOCKSTEP_IN
         self.sub = self.create_subscription(UInt8MultiArray, down_topic(group), self._on_down,
                                             LOCKSTEP_IN, raw=True)
-        self.tables_sub = self.create_subscription(UInt8MultiArray, TABLES_TOPIC, self._on_tables,
-                                                   LOCKSTEP_IN, raw=True)
+        self.tables_mode = tables
+        self._tables_matched = tables_matched or (lambda: True)
         self._hello_at = 0.0
-        self._tables = None      # (step, stage, r_delayed, r_now) of the current stage
-        self._delivery = None    # (step, stage, decoded delivery)
+        self._tables: dict = {}      # stage -> (r_delayed, r_now, active) of the current step
+        self._delivery: dict = {}    # stage -> decoded delivery of the current step
 
     # -- start: the first UP is also the node's hello -------------------------------------
     def matched(self) -> bool:
         return (self.pub.get_subscription_count() >= 1 and self.sub.get_publisher_count() >= 1
-                and self.tables_sub.get_publisher_count() >= 1)
+                and self._tables_matched())
 
     def try_start(self) -> bool:
         """Publish the state at step 0 once both directions are matched, and again every
@@ -77,81 +84,143 @@ class AgentGroupNode(Node):
             self.started = True
             self._hello_at = now
             self._publish_stage(0)
-        elif (self.started and self.step == 0 and self.stage == 0 and self._tables is None
-              and self._delivery is None and now - self._hello_at > HELLO_EVERY):
+        elif (self.started and self.step == 0 and self.stage == 0 and not self._tables
+              and not self._delivery and now - self._hello_at > HELLO_EVERY):
             self._hello_at = now
-            self.pub.publish(wire.wrap_cdr(wire.encode_up(
-                self.settings.run_id, 0, 0, self.group, self.stepper.r, self.stepper.v)))
+            self.pub.publish(self._last_up)
         return self.started
 
     def _publish_stage(self, s: int) -> None:
+        """UP of stage s with the positions of the stages after it that need no further
+        delivery (:func:`swarm_ros.protocol.stages_ahead`)."""
         rs, vs = self.stepper.stage_state(s)
         self._rs = rs
-        self.pub.publish(wire.wrap_cdr(wire.encode_up(
-            self.settings.run_id, self.step, s, self.group, rs, vs)))
+        last = wire.stages_ahead(self._a, s)
+        ahead = self._positions_ahead(s, last, vs) if last > s else ()
+        self._last_up = wire.wrap_cdr(wire.encode_up(
+            self.settings.run_id, self.step, s, self.group, rs, vs, ahead))
+        self._ahead = dict(zip(range(s + 1, last + 1), ahead))
+        self._sent_upto = last
+        self.pub.publish(self._last_up)
 
-    # -- one delivery: the broadcast tables and this group's branches, in any order -----
+    def _positions_ahead(self, s0: int, last: int, vs0: np.ndarray) -> list[np.ndarray]:
+        """Positions of stages s0+1..last, as :func:`swarmdelay.integrators.stage_state`
+        will compute them (the same expression, so the same bits; checked in
+        :meth:`_check_ahead`): ``r + dt sum_l a_sl v_l``, the stage velocities ``v_l``
+        of stages >= s0 from the accelerations already absorbed."""
+        st, dt = self.stepper, self.params.dt
+        kr = list(st._kr)            # velocities of the stages absorbed so far
+        vel = {s0: vs0}
+        out = []
+        for s in range(s0 + 1, last + 1):
+            rs = st.r
+            for l, coef in enumerate(self._a[s]):
+                if coef != 0.0:
+                    if l >= s0 and l not in vel:
+                        vl = st.v
+                        for k, ck in enumerate(self._a[l]):
+                            if ck != 0.0:
+                                vl = vl + (dt * ck) * st._kv[k]
+                        vel[l] = vl
+                    rs = rs + (dt * coef) * (kr[l] if l < s0 else vel[l])
+            out.append(rs)
+        return out
+
+    def _check_ahead(self, s: int, rs: np.ndarray) -> None:
+        sent = self._ahead.get(s)
+        if sent is not None and not np.array_equal(sent, rs):
+            raise RuntimeError(f"stage {s} position sent ahead differs from the stepper's "
+                               "(integrators.stage_state changed?)")
+
+    # -- deliveries: the tables and this group's branches (or sums), in any order --------
     def _reject(self, exc: Exception) -> None:
         self.rejected += 1
         self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
 
     def _current(self, h) -> None:
-        if h.step != self.step or h.stage != self.stage:
+        """A delivery must be for this step, at or after the current stage and not past
+        what the network has positions for."""
+        if h.step != self.step or not self.stage <= h.stage <= self._sent_upto:
             raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} for step {h.step} stage {h.stage}, "
-                                     f"expected step {self.step} stage {self.stage}")
+                                     f"expected step {self.step} stage {self.stage}"
+                                     + (f"..{self._sent_upto}" if self._sent_upto > self.stage else ""))
 
-    def _on_tables(self, raw: bytes) -> None:
+    def take_tables(self, h, tables) -> None:
+        """Sender tables (r(t - tau), r(t), active) of (h.step, h.stage), decoded once by
+        whoever received them."""
         try:
-            data = wire.unwrap_cdr(raw)
-            h = wire.decode_header(data, self.settings.run_id)
-            if h.kind != wire.TABLES:
-                raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} on {TABLES_TOPIC}")
             self._current(h)
-            self._tables = wire.decode_tables(data, h, self.n)
         except wire.ProtocolError as exc:
-            self._reject(exc)
-            return
+            return self._reject(exc)
+        self._tables[h.stage] = tables
         self._advance()
 
     def _on_down(self, raw: bytes) -> None:
         try:
             data = wire.unwrap_cdr(raw)
             h = wire.decode_header(data, self.settings.run_id)
+            parts = wire.decode_bundle(data, h) if h.kind == wire.BUNDLE else [data]
+        except wire.ProtocolError as exc:
+            return self._reject(exc)
+        for part in parts:
+            if self._take(part):
+                return
+        self._advance()
+
+    def _take(self, data) -> bool:
+        """One message of this group's topic; True when it was STOP."""
+        try:
+            h = wire.decode_header(data, self.settings.run_id)
             if h.kind == wire.STOP:
                 self.finished = True
                 self.exit_code = h.stage
-                return
+                return True
+            if h.kind == wire.TABLES and self.tables_mode == "embedded":
+                self._current(h)
+                self._tables[h.stage] = wire.decode_tables(data, h, self.n)
+                return False
             if h.group != self.group:
-                raise wire.ProtocolError(f"delivery for group {h.group} on group {self.group}'s topic")
+                raise wire.ProtocolError(f"{wire.KIND_NAMES[h.kind]} for group {h.group} on group "
+                                         f"{self.group}'s topic")
             self._current(h)
             if h.count != len(self.stepper.indices):
                 raise wire.ProtocolError(f"delivery for {h.count} agents, group has "
                                          f"{len(self.stepper.indices)}")
-            self._delivery = wire.decode_down(data, h, self.n)
+            self._delivery[h.stage] = wire.decode_down(data, h, self.n)
         except wire.ProtocolError as exc:
             self._reject(exc)
-            return
-        self._advance()
+        return False
 
     def _advance(self) -> None:
-        if self._delivery is None:
-            return
-        if self._delivery[0] == "sums":  # the network summed already: no tables needed
-            _, attr, rep = self._delivery
-            self._delivery = None
-            return self._absorb(attr, rep)
-        if self._tables is None:
-            return
-        (r_del, r_now, active), delivered = self._tables, self._delivery
-        self._tables = self._delivery = None
-        idx = self.stepper.indices
-        if delivered[0] == "branches":
-            attr, rep = agent_sums_from_branches(self._rs, idx, delivered[1], r_del, r_now,
-                                                 self.params.l_r, self.with_repulsion, active)
-        else:
-            attr, rep = agent_sums_from_positions(self._rs, idx, delivered[1], r_now,
-                                                  self.params.l_r, self.with_repulsion, active)
-        self._absorb(attr, rep)
+        """Absorb every stage whose delivery is complete; send what the network needs next."""
+        while not self.finished:
+            delivered = self._delivery.get(self.stage)
+            if delivered is None:
+                return
+            if delivered[0] == "sums":  # the network summed already: no tables needed
+                attr, rep = delivered[1], delivered[2]
+            else:
+                tables = self._tables.get(self.stage)
+                if tables is None:
+                    return
+                r_del, r_now, active = tables
+                idx = self.stepper.indices
+                if delivered[0] == "branches":
+                    attr, rep = agent_sums_from_branches(self._rs, idx, delivered[1], r_del, r_now,
+                                                         self.params.l_r, self.with_repulsion, active)
+                else:
+                    attr, rep = agent_sums_from_positions(self._rs, idx, delivered[1], r_now,
+                                                          self.params.l_r, self.with_repulsion, active)
+            self._delivery.pop(self.stage)
+            self._tables.pop(self.stage, None)
+            self._absorb(attr, rep)
+            if self.stage > self._sent_upto:  # the network has no position for it yet
+                self._publish_stage(self.stage)
+                return
+            # sent ahead: its delivery may be here already
+            rs, _ = self.stepper.stage_state(self.stage)
+            self._check_ahead(self.stage, rs)
+            self._rs = rs
 
     def _absorb(self, attr: np.ndarray, rep: np.ndarray) -> None:
         self.stepper.absorb(self.stage, attr, rep)
@@ -161,4 +230,6 @@ class AgentGroupNode(Node):
             self.stepper.finish()
             self.step += 1
             self.stage = 0
-        self._publish_stage(self.stage)
+            self._sent_upto = -1
+            self._tables.clear()
+            self._delivery.clear()

@@ -28,12 +28,18 @@ from swarm_ros.settings import RunSettings
 from swarmdelay.initial import InitialState
 from swarmdelay.integrators import TABLEAUX
 from swarmdelay.kernels import delivered_positions, delivery_weights
+from swarmdelay.network import positions_path
 from swarmdelay.params import SwarmParams
 from swarmdelay.recording import topics
 from swarmdelay.recording.topics import ACK_TOPIC, STATE_TOPIC, TABLES_TOPIC, UP_TOPIC, down_topic
 from swarmdelay.stepper import NetworkSide
 
 CLOCK_TOPIC = topics.CLOCK[0]
+
+
+def _bundle(run_id: int, step: int, stage: int, group: int, parts: list[bytes]) -> bytes:
+    """One message alone, several in a BUNDLE."""
+    return parts[0] if len(parts) == 1 else wire.encode_bundle(run_id, step, stage, group, parts)
 
 EXIT_LOST_AGENTS = 3
 
@@ -70,6 +76,11 @@ class NetworkNode(Node):
         self.lost: dict[int, int] = {}              # group -> step at which it was dropped
         self.r = np.array(initial.positions, dtype=float)
         self.v = np.array(initial.velocities, dtype=float)
+        # positions of the stages after the current one that the agents sent ahead
+        self.r_ahead = np.zeros((self.tableau.stages - 1, n, 2))
+        self.tables_mode = wire.tables_mode(settings.delivery, positions_path(params), layout.n_groups)
+        # agent processes each subscribe once to the broadcast tables
+        self.tables_readers = len(layout.processes()) if self.tables_mode == "broadcast" else 0
         self._got: set[int] = set()
         self.step = 0
         self.stage = 0
@@ -110,7 +121,7 @@ class NetworkNode(Node):
         """Every group's hello is in, every delivery and the monitor link matched."""
         return (not self.missing_groups() and self.state_pub.get_subscription_count() >= 1
                 and self.ack_sub.get_publisher_count() >= 1
-                and self.tables_pub.get_subscription_count() >= len(self.active)
+                and self.tables_pub.get_subscription_count() >= self.tables_readers
                 and all(self.down_pubs[g].get_subscription_count() >= 1 for g in self.active))
 
     def unmatched(self) -> str:
@@ -122,8 +133,8 @@ class NetworkNode(Node):
         if nd:
             parts.append(f"delivery topics of groups {nd} unmatched")
         nt = self.tables_pub.get_subscription_count()
-        if nt < len(self.active):
-            parts.append(f"tables topic matched by {nt} of {len(self.active)} agent nodes")
+        if nt < self.tables_readers:
+            parts.append(f"tables topic matched by {nt} of {self.tables_readers} agent processes")
         if self.state_pub.get_subscription_count() < 1 or self.ack_sub.get_publisher_count() < 1:
             parts.append("monitor not matched")
         return "; ".join(parts) or "nothing"
@@ -163,20 +174,24 @@ class NetworkNode(Node):
             if h.group in self._got:
                 self._reject("duplicate", f"group {h.group} step {h.step} stage {h.stage}")
                 return
-            r, v = wire.decode_up(data, h)
+            k = wire.stages_ahead(self.tableau.a, h.stage) - h.stage
+            r, v, *ahead = wire.decode_up(data, h, k)
         except wire.ProtocolError as exc:
             self._reject("malformed", str(exc))
             return
         idx = self.layout.group_indices(h.group)
-        self.r[idx] = r
-        self.v[idx] = v
+        lo, hi = idx[0], idx[-1] + 1
+        self.r[lo:hi] = r
+        self.v[lo:hi] = v
+        if ahead:
+            self.r_ahead[:k, lo:hi] = ahead[0]
         self._got.add(h.group)
         self.try_advance()
 
     # ---- the barrier ------------------------------------------------------------------
     def try_advance(self) -> None:
         """Process the current (step, stage) once complete; deliver; move on."""
-        if self.finished or self.missing_groups():
+        if self.finished or len(self._got) < len(self.active):  # _got is a subset of active
             return
         if not self.started:
             if not self.ready_to_start():
@@ -189,30 +204,54 @@ class NetworkNode(Node):
                                    f"are up: starting {self.n_steps} steps")
         if self.stage == 0 and self.step - self.monitor_acked > self.settings.monitor_window:
             return  # the monitor is too far behind: wait for its ACK
-        step, s = self.step, self.stage
-        r_stage = self.r
-        if s == 0 and step > 0:
+        step, s0 = self.step, self.stage
+        if s0 == 0 and step > 0:
             self.net.push(self.r, self.v)
-        if s == 0 and step == self.n_steps:
+        if s0 == 0 and step == self.n_steps:
             self._publish_state(step, self.last_delayed_fraction)
             self.finish(0, "")
             return
+        # the stages whose positions are in: this one and those the agents sent ahead
+        last = wire.stages_ahead(self.tableau.a, s0)
+        groups = sorted(self.active)
+        parts: dict[int, list[bytes]] = {g: [] for g in groups}
+        tables: list[bytes] = []
+        to_monitor: list[bytes] = []
+        for s in range(s0, last + 1):
+            r_stage = self.r if s == s0 else self.r_ahead[s - s0 - 1]
+            self._stage(step, s, r_stage, groups, parts, tables, to_monitor)
+        # deliveries first (the agents wait for them), then what the monitor gets
+        rid = self.settings.run_id
+        if tables:
+            self.tables_pub.publish(wire.wrap_cdr(_bundle(rid, step, s0, -1, tables)))
+        for g in groups:
+            self.down_pubs[g].publish(wire.wrap_cdr(_bundle(rid, step, s0, g, parts[g])))
+        for payload in to_monitor:
+            self.state_pub.publish(wire.wrap_cdr(payload))
+        if s0 == 0:
+            self._publish_clock(step)
+        self._next_stage(step, last)
+
+    def _stage(self, step: int, s: int, r_stage: np.ndarray, groups, parts, tables,
+               to_monitor) -> None:
+        """The deliveries of stage s (appended to ``parts[g]`` and ``tables``) and, at
+        stage 0, the step's messages to the monitor (``to_monitor``)."""
         c = self.tableau.c[s]
+        rid = self.settings.run_id
+        by_model = self.net.model is not None  # stochastic, multihop, loss, jitter
+        if self.settings.delivery == "sums" and not by_model:
+            r_del = np.ascontiguousarray(self.net.delayed_positions(step, c, r_stage))
+            return self._deliver_sums(step, s, r_stage, r_del, groups, parts, to_monitor)
         r_del = np.ascontiguousarray(self.net.delayed_positions(step, c, r_stage))
         p = self.params
-        by_model = self.net.model is not None  # stochastic, multihop, loss, jitter
         if by_model:  # the delivered positions themselves (several delays per sender)
             x, stats = self.net.deliver(step, c, r_stage, self.all_idx, r_stage)
             if s == 0:
                 self.last_delayed_fraction = stats.delayed_fraction
                 self.last_network_stats = stats
-                self.state_pub.publish(wire.wrap_cdr(wire.encode_netstats(
-                    self.settings.run_id, step, stats.delayed_fraction, stats.mean_delay,
-                    stats.loss_rate)))
-                self._publish_state(step, stats.delayed_fraction)
-        elif self.settings.delivery == "sums":
-            self._deliver_sums(step, s, r_stage, r_del)
-            return self._next_stage(step, s)
+                to_monitor.append(wire.encode_netstats(
+                    rid, step, stats.delayed_fraction, stats.mean_delay, stats.loss_rate))
+                to_monitor.append(self._state_payload(step, stats.delayed_fraction))
         elif self.settings.delivery == "positions":
             x, h = delivered_positions(r_stage, self.all_idx, r_stage, r_del, p.eps, p.k)
         else:
@@ -225,21 +264,23 @@ class NetworkNode(Node):
                 na = int(a.sum())
                 frac = float(h[a][:, a].sum(axis=1).sum()) / max(na * (na - 1), 1)
             self.last_delayed_fraction = frac
-            self._publish_state(step, frac)
-        rid = self.settings.run_id
-        self.tables_pub.publish(wire.wrap_cdr(wire.encode_tables(rid, step, s, r_del, r_stage,
-                                                                 self.active_agents)))
-        for g in sorted(self.active):
+            to_monitor.append(self._state_payload(step, frac))
+        table = wire.encode_tables(rid, step, s, r_del, r_stage, self.active_agents)
+        if self.tables_mode == "broadcast":
+            tables.append(table)
+        for g in groups:
             rows = self.layout.group_indices(g)
             lo, hi = rows[0], rows[-1] + 1
             if by_model or self.settings.delivery == "positions":
                 payload = wire.encode_down_positions(rid, step, s, g, x[lo:hi])
             else:
                 payload = wire.encode_down(rid, step, s, g, h[lo:hi], p.sharp)
-            self.down_pubs[g].publish(wire.wrap_cdr(payload))
-        self._next_stage(step, s)
+            if self.tables_mode == "embedded":
+                parts[g].append(table)
+            parts[g].append(payload)
 
-    def _deliver_sums(self, step: int, s: int, r_stage: np.ndarray, r_del: np.ndarray) -> None:
+    def _deliver_sums(self, step: int, s: int, r_stage: np.ndarray, r_del: np.ndarray,
+                      groups, parts, to_monitor) -> None:
         """Delivery mode "sums": each group gets its receivers' coupling sums, computed
         here with the run's kernel over the senders still in the run."""
         act = self.active_agents.astype(bool)
@@ -256,15 +297,15 @@ class NetworkNode(Node):
         if s == 0:
             frac = float(hsum[act].sum()) / max(na * (na - 1), 1)
             self.last_delayed_fraction = frac
-            self._publish_state(step, frac)
+            to_monitor.append(self._state_payload(step, frac))
         rid = self.settings.run_id
-        for g in sorted(self.active):
+        for g in groups:
             rows = self.layout.group_indices(g)
             lo, hi = rows[0], rows[-1] + 1
-            self.down_pubs[g].publish(wire.wrap_cdr(
-                wire.encode_down_sums(rid, step, s, g, attr[lo:hi], rep[lo:hi])))
+            parts[g].append(wire.encode_down_sums(rid, step, s, g, attr[lo:hi], rep[lo:hi]))
 
     def _next_stage(self, step: int, s: int) -> None:
+        """Move on past stage s of ``step`` (the last one just delivered)."""
         self._got = set()
         self._wait_since = time.monotonic()
         if s + 1 < self.tableau.stages:
@@ -275,9 +316,18 @@ class NetworkNode(Node):
             if self._progress is not None:
                 self._progress(self.step, self.n_steps)
 
+    def _state_payload(self, step: int, frac: float) -> bytes:
+        return wire.encode_state(self.settings.run_id, step, self.r, self.v, frac, self.active_agents)
+
     def _publish_state(self, step: int, frac: float) -> None:
-        self.state_pub.publish(wire.wrap_cdr(wire.encode_state(
-            self.settings.run_id, step, self.r, self.v, frac, self.active_agents)))
+        self.state_pub.publish(wire.wrap_cdr(self._state_payload(step, frac)))
+        self._publish_clock(step)
+
+    def _publish_clock(self, step: int) -> None:
+        """/clock for ROS tools; nothing is built when nobody listens (the bag's /clock
+        is the monitor's)."""
+        if self.clock_pub.get_subscription_count() == 0:
+            return
         ns = int(round(step * self.params.dt * 1e9))
         self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock)

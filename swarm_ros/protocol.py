@@ -35,7 +35,21 @@ kind               direction               payload
                                            just before that step's STATE)
 ``ACK``            monitor -> network      none: the monitor has the states up to step
 ``STOP``           network -> all          none: the run is over (``stage`` = exit code)
+``BUNDLE``         network -> group(s)     ``count`` whole messages of the kinds above
+                                           (TABLES, DOWN_*), each preceded by its length
+                                           (u32): what one group (or, on the tables
+                                           topic, every group) gets for several stages
 =================  ======================  ==============================================
+
+UP messages of stage s may carry, after the (count, 4) state, the positions (count, 2) of
+the next stages s+1 .. s+k whose positions do not depend on a delivery not yet absorbed
+(:func:`stages_ahead`; heun: stage 1's position is r + dt v, known at stage 0). The
+network then delivers stages s .. s+k in one BUNDLE: one round trip per step for heun
+instead of two, two for rk4 instead of four, the same numbers.
+
+With few agent groups (:func:`embeds_tables`) each group's BUNDLE carries the TABLES
+itself (one message per group and stage round instead of two); with many, TABLES go out
+once on the broadcast topic and each agent process subscribes once for all its nodes.
 
 TABLES (broadcast once per stage) with DOWN_BITS/DOWN_WEIGHTS (one per group) carry, for
 each receiver i and sender j, which version of j's position the network delivers:
@@ -59,9 +73,45 @@ HEADER_SIZE = HEADER.size  # 32
 UP, DOWN_BITS, DOWN_WEIGHTS, DOWN_POSITIONS, STATE, ACK, STOP, TABLES = 1, 2, 3, 4, 5, 6, 7, 8
 NETSTATS = 9
 DOWN_SUMS = 10
+BUNDLE = 11
 KIND_NAMES = {UP: "UP", DOWN_BITS: "DOWN_BITS", DOWN_WEIGHTS: "DOWN_WEIGHTS",
               DOWN_POSITIONS: "DOWN_POSITIONS", STATE: "STATE", ACK: "ACK", STOP: "STOP",
-              TABLES: "TABLES", NETSTATS: "NETSTATS", DOWN_SUMS: "DOWN_SUMS"}
+              TABLES: "TABLES", NETSTATS: "NETSTATS", DOWN_SUMS: "DOWN_SUMS", BUNDLE: "BUNDLE"}
+
+#: At most this many agent groups get the sender tables inside their own delivery (one
+#: copy per group); more share one broadcast (33 N bytes per stage whatever the count).
+EMBED_TABLES_MAX_GROUPS = 8
+
+
+def embeds_tables(n_groups: int) -> bool:
+    """Whether the network puts the sender tables into each group's delivery bundle."""
+    return n_groups <= EMBED_TABLES_MAX_GROUPS
+
+
+def tables_mode(delivery: str, per_pair_model: bool, n_groups: int) -> str:
+    """How the sender tables travel: "none" (delivery "sums", unless a per-pair network
+    model delivers positions), "embedded" in each group's bundle, or "broadcast"."""
+    if delivery == "sums" and not per_pair_model:
+        return "none"
+    return "embedded" if embeds_tables(n_groups) else "broadcast"
+
+
+def stages_ahead(a, s0: int) -> int:
+    """Last stage whose position an agent can compute at stage ``s0`` of a step of the
+    explicit method with Butcher matrix ``a`` (the deliveries of stages < s0 absorbed).
+
+    Stage s's position is ``r + dt sum_l a_sl v_l`` and ``v_l = v + dt sum_k a_lk f_k``
+    needs the accelerations f_k, i.e. the deliveries of stages k: so s is computable when
+    every l with ``a_sl != 0`` has ``a_lk = 0`` for all k >= s0.
+    """
+    last = s0
+    for s in range(s0 + 1, len(a)):
+        ok = all(all(c == 0.0 or k < s0 for k, c in enumerate(a[l]))
+                 for l, coef in enumerate(a[s]) if coef != 0.0)
+        if not ok:
+            break
+        last = s
+    return last
 
 
 class ProtocolError(ValueError):
@@ -86,9 +136,38 @@ def _f64(*arrays: np.ndarray) -> bytes:
     return b"".join(np.ascontiguousarray(a, dtype="<f8").tobytes() for a in arrays)
 
 
-def encode_up(run_id: int, step: int, stage: int, group: int, r: np.ndarray, v: np.ndarray) -> bytes:
+def encode_up(run_id: int, step: int, stage: int, group: int, r: np.ndarray, v: np.ndarray,
+              ahead=()) -> bytes:
+    """UP of stage ``stage``: the (G, 4) state, then the positions (G, 2) of the following
+    stages listed in ``ahead`` (see :func:`stages_ahead`)."""
     state = np.concatenate([r, v], axis=1)  # (G, 4)
-    return _header(run_id, step, stage, group, UP, len(r)) + _f64(state)
+    return _header(run_id, step, stage, group, UP, len(r)) + _f64(state, *ahead)
+
+
+def encode_bundle(run_id: int, step: int, stage: int, group: int, parts) -> bytes:
+    """One message carrying whole messages ``parts`` (bytes), in order."""
+    body = b"".join(struct.pack("<I", len(p)) + p for p in parts)
+    return _header(run_id, step, stage, group, BUNDLE, len(parts)) + body
+
+
+def decode_bundle(data, h: Header) -> list:
+    """The parts (memoryviews) of a BUNDLE; a part may not be a bundle itself."""
+    buf = memoryview(data)[HEADER_SIZE:]
+    parts, pos = [], 0
+    for _ in range(h.count):
+        if pos + 4 > len(buf):
+            raise ProtocolError(f"BUNDLE of {h.count} parts ends after {len(parts)}")
+        n, = struct.unpack_from("<I", buf, pos)
+        if pos + 4 + n > len(buf):
+            raise ProtocolError(f"BUNDLE part of {n} bytes exceeds the message")
+        part = buf[pos + 4:pos + 4 + n]
+        if len(part) >= HEADER_SIZE and HEADER.unpack_from(part)[5] == BUNDLE:
+            raise ProtocolError("BUNDLE inside a BUNDLE")
+        parts.append(part)
+        pos += 4 + n
+    if pos != len(buf):
+        raise ProtocolError(f"BUNDLE with {len(buf) - pos} bytes after its {h.count} parts")
+    return parts
 
 
 def _mask(active: np.ndarray | None, n: int) -> bytes:
@@ -165,11 +244,15 @@ def _finite(a: np.ndarray, what: str) -> np.ndarray:
     return a
 
 
-def decode_up(data, h: Header) -> tuple[np.ndarray, np.ndarray]:
-    """(r, v), each (count, 2), of an UP message."""
-    raw = _payload(data, h, 32 * h.count)
-    state = _finite(raw.view("<f8").reshape(h.count, 4), f"UP from group {h.group}")
-    return state[:, :2], state[:, 2:]
+def decode_up(data, h: Header, ahead: int = 0):
+    """(r, v), each (count, 2), of an UP message; with ``ahead`` = k > 0, (r, v, positions
+    (k, count, 2) of the next k stages)."""
+    raw = _payload(data, h, (32 + 16 * ahead) * h.count)
+    f = _finite(raw.view("<f8"), f"UP from group {h.group}")
+    state = f[:4 * h.count].reshape(h.count, 4)
+    if not ahead:
+        return state[:, :2], state[:, 2:]
+    return state[:, :2], state[:, 2:], f[4 * h.count:].reshape(ahead, h.count, 2)
 
 
 def _decode_mask(raw: np.ndarray) -> np.ndarray:
