@@ -92,3 +92,58 @@ def test_layout_groups_and_processes():
     assert lay.processes() == [[0, 1], [2]]
     assert list(lay.group_indices(2)) == [8, 9]
     assert lay.agents_of_groups([0, 2]) == "agents 0-3, 8-9"
+
+
+def test_stages_ahead_follow_the_tableaux():
+    """Which stage positions an agent knows before a delivery, worked out by hand from
+    the Butcher matrices: heun's second stage sits at r + dt v (no acceleration needed),
+    rk4's third needs the first stage's acceleration and its fourth the second's, euler
+    has one stage."""
+    from swarmdelay.integrators import TABLEAUX
+    assert wire.stages_ahead(TABLEAUX["euler"].a, 0) == 0
+    assert [wire.stages_ahead(TABLEAUX["heun"].a, s) for s in (0, 1)] == [1, 1]
+    assert [wire.stages_ahead(TABLEAUX["rk4"].a, s) for s in range(4)] == [1, 2, 3, 3]
+
+
+def test_up_with_positions_ahead_and_bundle_round_trip():
+    rng = np.random.default_rng(3)
+    r, v, ahead = rng.normal(size=(3, 6, 2))
+    data = wire.encode_up(4, 9, 0, 1, r, v, [ahead])
+    h = wire.decode_header(data, 4)
+    r2, v2, a2 = wire.decode_up(data, h, 1)
+    assert np.array_equal(r2, r) and np.array_equal(v2, v) and np.array_equal(a2[0], ahead)
+    with pytest.raises(wire.ProtocolError, match="payload of"):  # the network expects none
+        wire.decode_up(data, h, 0)
+    n = 6
+    tab = wire.encode_tables(4, 9, 1, r, v)
+    down = wire.encode_down(4, 9, 1, 0, np.ones((2, n)), True)
+    b = wire.unwrap_cdr(wire.wrap_cdr(wire.encode_bundle(4, 9, 0, 0, [tab, down])))
+    hb = wire.decode_header(b, 4)
+    assert hb.kind == wire.BUNDLE and hb.count == 2
+    p1, p2 = wire.decode_bundle(b, hb)
+    assert bytes(p1) == tab and bytes(p2) == down
+    rd, rn, _ = wire.decode_tables(p1, wire.decode_header(p1, 4), n)
+    assert np.array_equal(rd, r) and np.array_equal(rn, v)
+
+
+@pytest.mark.parametrize("mutate,fragment", [
+    (lambda b: b[:-1], "exceeds the message"),
+    (lambda b: b + b"\0", "bytes after"),
+    (lambda b: b[:wire.HEADER_SIZE + 2], "ends after"),
+])
+def test_malformed_bundles_are_rejected(mutate, fragment):
+    part = wire.encode_control(4, wire.ACK, 3)
+    bad = mutate(wire.encode_bundle(4, 3, 0, 0, [part, part]))
+    with pytest.raises(wire.ProtocolError, match=fragment):
+        wire.decode_bundle(bad, wire.decode_header(bad, 4))
+    inner = wire.encode_bundle(4, 3, 0, 0, [part])
+    nested = wire.encode_bundle(4, 3, 0, 0, [inner])
+    with pytest.raises(wire.ProtocolError, match="inside a BUNDLE"):
+        wire.decode_bundle(nested, wire.decode_header(nested, 4))
+
+
+def test_tables_travel_by_mode():
+    assert wire.tables_mode("sums", False, 150) == "none"
+    assert wire.tables_mode("sums", True, 1) == "embedded"    # per-pair model: positions
+    assert wire.tables_mode("branches", False, wire.EMBED_TABLES_MAX_GROUPS) == "embedded"
+    assert wire.tables_mode("branches", False, wire.EMBED_TABLES_MAX_GROUPS + 1) == "broadcast"
