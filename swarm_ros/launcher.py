@@ -93,7 +93,7 @@ class Launcher:
                prefix: list[str] | None = None) -> Child:
         cmd = [*(prefix or []), sys.executable, "-m", module, *args, "--ros-args", "--params-file",
                str(self.params_file), "--log-level", "warn"]
-        popen = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL, stdout=self.stdout,
+        popen = subprocess.Popen(cmd, env=monitor_env(self.env) if role == "monitor" else self.env, stdin=subprocess.DEVNULL, stdout=self.stdout,
                                  stderr=None, start_new_session=True)
         child = Child(name, role, popen)
         self.children.append(child)
@@ -207,12 +207,18 @@ def child_env(base: dict, domain_id: int, discovery_range: str = "LOCALHOST",
     if static_peers:
         env["ROS_STATIC_PEERS"] = static_peers
     env["PYTHONUNBUFFERED"] = "1"
-    # glibc raises its mmap threshold each time a large block is freed, after which the
-    # monitor's periodic analysis temporaries come from the heap and fragment it: resident
-    # memory crept up over long runs. A fixed threshold keeps them mmapped and returned.
-    env.setdefault("MALLOC_MMAP_THRESHOLD_", "131072")
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     return env
+
+
+def monitor_env(env: dict) -> dict:
+    """The monitor's environment: glibc raises its mmap threshold each time a large block
+    is freed, after which the monitor's periodic analysis temporaries come from the heap
+    and fragment it (resident memory crept up over long runs); a fixed threshold keeps
+    them mmapped and returned. Only there: in the network and the agents every stage's
+    temporaries above it (N=150: the (N, N) branches) would be mmapped, page-faulted in
+    and unmapped again, ~10 % of the network's CPU."""
+    return {**env, "MALLOC_MMAP_THRESHOLD_": env.get("MALLOC_MMAP_THRESHOLD_", "131072")}
 
 
 def describe_params(params: SwarmParams) -> str:

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -96,9 +97,11 @@ def tables_mode(delivery: str, per_pair_model: bool, n_groups: int) -> str:
     return "embedded" if embeds_tables(n_groups) else "broadcast"
 
 
+@lru_cache(maxsize=64)
 def stages_ahead(a, s0: int) -> int:
     """Last stage whose position an agent can compute at stage ``s0`` of a step of the
-    explicit method with Butcher matrix ``a`` (the deliveries of stages < s0 absorbed).
+    explicit method with Butcher matrix ``a`` (a tuple of tuples; the deliveries of
+    stages < s0 absorbed).
 
     Stage s's position is ``r + dt sum_l a_sl v_l`` and ``v_l = v + dt sum_k a_lk f_k``
     needs the accelerations f_k, i.e. the deliveries of stages k: so s is computable when
