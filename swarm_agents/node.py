@@ -68,6 +68,20 @@ class AgentGroupNode(Node):
         self._hello_at = 0.0
         self._tables: dict = {}      # stage -> (r_delayed, r_now, active) of the current step
         self._delivery: dict = {}    # stage -> decoded delivery of the current step
+        self._warm_up(positions)
+
+    def _warm_up(self, positions: np.ndarray) -> None:
+        """Load the compiled kernels before the first step (a discarded evaluation)."""
+        if self.settings.delivery == "sums":
+            return
+        r = np.ascontiguousarray(positions, dtype=float)
+        idx = np.arange(len(r), dtype=np.int64)
+        if self.settings.delivery == "positions":
+            agent_sums_from_positions(r, idx, r[None].repeat(len(r), 0), r, self.params.l_r,
+                                      self.with_repulsion)
+        else:
+            agent_sums_from_branches(r, idx, np.zeros((len(r), len(r))), r, r, self.params.l_r,
+                                     self.with_repulsion)
 
     # -- start: the first UP is also the node's hello -------------------------------------
     def matched(self) -> bool:

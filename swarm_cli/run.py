@@ -152,6 +152,11 @@ def run(args: argparse.Namespace) -> int:
         env = child_env(os.environ, lease.domain_id, opts["discovery_range"], opts["static_peers"])
         if opts["transport"]:
             env["FASTDDS_BUILTIN_TRANSPORTS"] = opts["transport"]
+        elif "FASTRTPS_DEFAULT_PROFILES_FILE" not in env:  # a shared-memory segment for the window
+            from swarm_ros.shm import fastdds_profile, segment_size
+            profile = workdir / "fastdds.xml"
+            profile.write_text(fastdds_profile(segment_size(params.n_agents, settings.monitor_window)))
+            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
         common.log(f"run: {describe_params(params)}; {layout.describe()}; "
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
         stats_file = workdir / "network.json"

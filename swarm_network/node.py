@@ -107,6 +107,20 @@ class NetworkNode(Node):
                                                 LOCKSTEP_IN, raw=True)
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, qos_clock)
         self._clock = Clock()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the compiled kernels now (numba reads its cache at the first call, which
+        would otherwise land in the first step): one discarded evaluation on the initial
+        positions, of pure functions only (the network model keeps state, so not it)."""
+        r = np.ascontiguousarray(self.r)
+        p = self.params
+        if self.settings.delivery == "sums":
+            self.net.coupling_from(r, self.all_idx, r, r)
+        elif self.settings.delivery == "positions":
+            delivered_positions(r, self.all_idx, r, r, p.eps, p.k)
+        else:
+            delivery_weights(r, self.all_idx, r, r, p.eps, p.k)
 
     # ---- bookkeeping ------------------------------------------------------------------
     def _reject(self, reason: str, detail: str) -> None:

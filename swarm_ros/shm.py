@@ -101,3 +101,50 @@ def clean_run_files(domain_id: int, since: float, shm_dir: Path = SHM_DIR) -> li
                 _remove(el, removed)
                 _remove(shm_dir / f"sem.{p.name}_mutex", removed)
     return removed
+
+
+#: Fast DDS's default shared-memory segment (512 KiB per participant) holds the samples a
+#: writer has out until every reader took them. The network's states wait for the monitor
+#: (up to ``monitor_window`` steps of 33 N bytes); once they fill the segment a new
+#: sample cannot go by shared memory and the lockstep stalls until the reliable protocol
+#: repairs it, ~3 s (measured: N=1000, 50 steps, two such stalls; none with UDP or with
+#: a larger segment). So the run's participants get a segment sized for the window.
+MIN_SEGMENT = 4 << 20
+MAX_SEGMENT = 256 << 20
+
+
+def segment_size(n_agents: int, monitor_window: int) -> int:
+    """Bytes of shared-memory segment per participant for a run: four times what the
+    monitor's window of states can hold, between 4 MiB and 256 MiB (tmpfs pages are
+    only used when written)."""
+    need = 4 * (monitor_window + 16) * (33 * n_agents + 64)
+    return int(min(MAX_SEGMENT, max(MIN_SEGMENT, need)))
+
+
+def fastdds_profile(segment_bytes: int) -> str:
+    """Fast DDS XML profile: the builtin transports (shared memory, then UDPv4), the
+    shared-memory segment of ``segment_bytes``; for ``FASTRTPS_DEFAULT_PROFILES_FILE``."""
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>swarm_shm</transport_id>
+      <type>SHM</type>
+      <segment_size>{int(segment_bytes)}</segment_size>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>swarm_udp</transport_id>
+      <type>UDPv4</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="swarmdelay_participant" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>swarm_shm</transport_id>
+        <transport_id>swarm_udp</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
+"""
