@@ -200,7 +200,10 @@ def test_stray_publisher_cannot_steer_the_swarm(swarm_cmd, tmp_path, ros_domain)
     (What this does not cover, and cannot without DDS-level authentication: a forger that
     sniffs the run id and sends a well-formed message for the *current* step before the
     real sender is taken first-come. See README, "Faults and their limits".)"""
-    n, t_end = 8, 8
+    # long enough in steps that the stray (discovery, then 25 s of flood) meets the run
+    # however fast the lockstep is: at 8 time units a one-round-trip-per-step run could
+    # end before the stray saw step 60
+    n, t_end = 8, 300
     traj = tmp_path / "run.npz"
     domain = ros_domain.domain_id
     ros_domain.release()  # swarm run leases it itself; the stray joins that domain
