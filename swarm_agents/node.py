@@ -118,33 +118,15 @@ class AgentGroupNode(Node):
         self.pub.publish(self._last_up)
 
     def _positions_ahead(self, s0: int, last: int, vs0: np.ndarray) -> list[np.ndarray]:
-        """Positions of stages s0+1..last, as :func:`swarmdelay.integrators.stage_state`
-        will compute them (the same expression, so the same bits; checked in
-        :meth:`_check_ahead`): ``r + dt sum_l a_sl v_l``, the stage velocities ``v_l``
-        of stages >= s0 from the accelerations already absorbed."""
-        st, dt = self.stepper, self.params.dt
-        kr = list(st._kr)            # velocities of the stages absorbed so far
-        vel = {s0: vs0}
-        out = []
-        for s in range(s0 + 1, last + 1):
-            rs = st.r
-            for l, coef in enumerate(self._a[s]):
-                if coef != 0.0:
-                    if l >= s0 and l not in vel:
-                        vl = st.v
-                        for k, ck in enumerate(self._a[l]):
-                            if ck != 0.0:
-                                vl = vl + (dt * ck) * st._kv[k]
-                        vel[l] = vl
-                    rs = rs + (dt * coef) * (kr[l] if l < s0 else vel[l])
-            out.append(rs)
-        return out
+        """Positions of stages s0+1..last, the bits the stepper will compute (checked in
+        :meth:`_check_ahead`)."""
+        return self.stepper.positions_ahead(s0, last, vs0)
 
     def _check_ahead(self, s: int, rs: np.ndarray) -> None:
         sent = self._ahead.get(s)
         if sent is not None and not np.array_equal(sent, rs):
             raise RuntimeError(f"stage {s} position sent ahead differs from the stepper's "
-                               "(integrators.stage_state changed?)")
+                               "(GroupStepper.positions_ahead changed?)")
 
     # -- deliveries: the tables and this group's branches (or sums), in any order --------
     def _reject(self, exc: Exception) -> None:

@@ -107,6 +107,23 @@ class GroupStepper:
         self._stage_v = vs
         return rs, vs
 
+    def positions_ahead(self, s0: int, last: int, vs0: np.ndarray) -> list[np.ndarray]:
+        """Positions of stages s0+1..last while stage s0 awaits its delivery, ``vs0`` being
+        stage s0's velocity (from :meth:`stage_state`). Valid for the stages whose position
+        needs no acceleration of stages >= s0 (``swarm_ros.protocol.stages_ahead``); then
+        they are the bits :meth:`stage_state` will return, as the same compiled function
+        computes them from the same values (zero coefficients are skipped, so the unknown
+        accelerations are never read)."""
+        k = self._k.copy()
+        k[s0, 0] = vs0
+        out = []
+        for s in range(s0 + 1, last + 1):
+            rs, vs = np.empty_like(self.r), np.empty_like(self.v)
+            stage_into(self.r, self.v, k, s, self._coefs[s], rs, vs)
+            k[s, 0] = vs
+            out.append(rs)
+        return out
+
     def absorb(self, s: int, attr: np.ndarray, rep: np.ndarray) -> None:
         """Take the coupling sums delivered for stage s (see :mod:`swarmdelay.kernels`)."""
         vs = self._stage_v

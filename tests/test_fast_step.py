@@ -6,6 +6,8 @@
   the numpy expressions it replaced, bit for bit;
 * a whole run against a plain numpy implementation of the model written here, to 1e-12.
 """
+import copy
+
 import numpy as np
 import pytest
 
@@ -146,3 +148,38 @@ def test_a_diverging_run_stops_at_the_first_non_finite_centre_of_mass():
     assert not tr.success and "non-finite at step" in tr.message
     k = int(tr.message.split("step ")[1].split()[0])
     assert np.isfinite(tr.com).all() and len(tr.com) == k      # kept up to the last finite
+
+
+@pytest.mark.parametrize("integrator", ["euler", "heun", "rk4"])
+def test_positions_ahead_are_the_stage_states_the_stepper_then_computes(integrator):
+    """The positions an agent sends ahead (the emulation's one round trip per heun step)
+    are bit for bit the stage states computed after the deliveries, for every stage that
+    needs no pending acceleration (the protocol's stages_ahead); stage 1 of heun is
+    r + dt v in closed form."""
+    from swarm_ros.protocol import stages_ahead
+    from swarmdelay.stepper import GroupStepper
+    p = SwarmParams(n_agents=7, integrator=integrator, dt=0.01)
+    rng = np.random.default_rng(3)
+    st = GroupStepper(p, np.arange(7), rng.normal(size=(7, 2)), rng.normal(size=(7, 2)))
+    a = st.tableau.a
+    checked = 0
+    for _ in range(3):
+        for s0 in range(st.stages):
+            rs0, vs0 = st.stage_state(s0)
+            last = stages_ahead(a, s0)
+            ahead = st.positions_ahead(s0, last, vs0) if last > s0 else []
+            if integrator == "heun" and s0 == 0:
+                np.testing.assert_array_equal(ahead[0], st.r + 0.01 * st.v)
+            attr, rep = rng.normal(size=(7, 2)), np.zeros((7, 2))
+            st.absorb(s0, attr, rep)
+            for s, ra in zip(range(s0 + 1, last + 1), ahead):
+                # the stepper computes stage s only after absorbing s - 1; replay on a copy
+                twin = copy.deepcopy(st)
+                for m in range(s0 + 1, s):
+                    twin.stage_state(m)
+                    twin.absorb(m, rng.normal(size=(7, 2)), rep)
+                np.testing.assert_array_equal(twin.stage_state(s)[0], ra)
+                checked += 1
+        st.finish()
+    # rk4: at stages 0, 1, 2 the next stage's position needs only absorbed accelerations
+    assert checked == {"euler": 0, "heun": 3, "rk4": 9}[integrator]
