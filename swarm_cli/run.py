@@ -119,8 +119,12 @@ def run(args: argparse.Namespace) -> int:
         common.check_bag_writable(opts["out"], "--out")
     if opts["trajectory"]:
         common.check_writable(opts["trajectory"], "--trajectory")
+    from swarmdelay.analysis.live import LiveAnalysis
     from swarmdelay.memory import check_fits  # the network's history, the monitor's states
-    check_fits(params, settings.record_every, common.available_memory(), "swarm run")
+    # the monitor keeps every recorded state only for --trajectory (they are in the bag)
+    check_fits(params, settings.record_every, common.available_memory(), "swarm run",
+               keep_states=bool(opts["trajectory"]),
+               held=LiveAnalysis.held_snapshots(params.dt, settings.record_every))
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)

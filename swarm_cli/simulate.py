@@ -103,10 +103,11 @@ def run(args: argparse.Namespace) -> int:
     from swarm_monitor.live import live_from_args
     live_address = live_from_args(args, params)  # a bad --live fails here, before any work
     from swarmdelay.memory import check_fits
-    # without --out or --bag no agent state is kept: the summary's window metrics are
-    # accumulated as the run goes (the same summary, memory bounded whatever t_end); with
-    # --out alone the kept states stream to memory-mapped files beside it, then the .npz
-    keep_states = bool(opts["out"] or opts["bag"])
+    # without --out no agent state is kept in memory (with --bag they stream into the
+    # bag): the summary's window metrics are accumulated as the run goes (the same summary,
+    # memory bounded whatever t_end); with --out alone the kept states stream to
+    # memory-mapped files beside it, then the .npz
+    keep_states = bool(opts["out"])
     to_disk = bool(opts["out"]) and not opts["bag"]
     check_fits(params, save_every, common.available_memory(), "swarm simulate",
                keep_states and not to_disk)
@@ -144,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
                              **({"observer": observer} if observer else {}))
         else:
             result = record_simulation(sim, recorder, save_every=save_every, progress=progress,
+                                       keep_states=keep_states, transient=opts["transient"],
                                        observer=feed and (lambda s, r, v, f, live: feed.offer(
                                            s, s * params.dt, r, v, f, live)))
         if opts["out"]:

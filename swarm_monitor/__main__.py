@@ -27,7 +27,7 @@ def body(args: argparse.Namespace, ctx) -> int:
     node = MonitorNode(params, settings.run_id, settings.record_every, args.pose_every, recorder,
                        LOCKSTEP_IN,
                        PUBLISHED, LOCKSTEP, source=args.source, transient=args.transient,
-                       **lean_node_options(ctx))
+                       keep_states=bool(args.trajectory), **lean_node_options(ctx))
     if args.live:
         from .live import LiveFeed, parse_live
         node.live_feed = LiveFeed(parse_live(args.live, allow_remote=True, check_free=False),

@@ -50,11 +50,15 @@ class MonitorNode(Node):
     qos_in, qos_out, qos_lockstep : QoS profiles
     source : "network" or "topics"
     transient : time units discarded by the final summary (None: half the run)
+    keep_states : hold every recorded snapshot (for ``trajectory()``); False: only the
+        last LIVE_WINDOW time units and the final window's metrics (bounded memory; the
+        states are in the bag)
     """
 
     def __init__(self, params: SwarmParams, run_id: int, record_every: int, pose_every: int,
                  recorder, qos_in, qos_out, qos_lockstep, source: str = "network",
-                 transient: float | None = None, progress=None, **node_options):
+                 transient: float | None = None, progress=None, keep_states: bool = True,
+                 **node_options):
         super().__init__("swarm_monitor", **node_options)
         self.params = params
         self.live_feed = None  # a swarm_monitor.live.LiveFeed to watch the run (--live)
@@ -64,7 +68,8 @@ class MonitorNode(Node):
         self.recorder = recorder
         self.source = source
         self.transient = transient
-        self.live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, record_every)
+        self.live = LiveAnalysis(params.dt, params.n_agents, params.n_steps, record_every,
+                                 keep_states, transient)
         self.finished = False
         self.exit_code = 0
         self.rejected = 0

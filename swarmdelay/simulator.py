@@ -9,8 +9,7 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from .analysis.metrics import RunningSwarmMetrics
-from .analysis.summary import DEFAULT_TRANSIENT_FRACTION
+from .analysis.summary import AnalysisWindow
 from .initial import InitialState, initial_state
 from .params import SwarmParams
 from .stepper import GroupStepper, NetworkSide
@@ -188,25 +187,15 @@ class _Window:
     def __init__(self, p: SwarmParams, t0: float, n_steps: int, sample_t: np.ndarray,
                  transient: float | None):
         com_t = t0 + p.dt * np.arange(n_steps + 1)   # as the Trajectory will hold them
-        c0, c1 = float(com_t[0]), float(com_t[-1])
-        if transient is None:
-            transient = DEFAULT_TRANSIENT_FRACTION * (c1 - c0)
-        self.start = c0 + transient
-        inside = np.nonzero(sample_t >= self.start)[0]
-        self.first = int(inside[0]) if len(inside) else len(sample_t)
-        self.metrics = RunningSwarmMetrics(p.n_agents)
+        self.window = AnalysisWindow(p.n_agents, com_t, sample_t, transient)
         self.last_index, self.last_r, self.last_v = 0, None, None
 
     def sample(self, index: int, r: np.ndarray, v: np.ndarray) -> None:
         self.last_index, self.last_r, self.last_v = index, r, v
-        if index >= self.first:
-            self.metrics.add(r, v)
+        self.window.add(index, r, v)
 
     def result(self) -> dict | None:
-        if self.metrics.samples == 0:
-            return None
-        return {"start": self.start, "samples": self.metrics.samples,
-                "metrics": self.metrics.result()}
+        return self.window.result()
 
 
 def states_on_disk(directory: str | Path, params: SwarmParams, save_every: int,

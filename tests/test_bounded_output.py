@@ -100,3 +100,36 @@ def test_disk_check_refuses_with_one_line():
         check_disk(p, 10, free=10**8, what="--out 'x.npz'")
     assert "\n" not in str(e.value)
     assert check_disk(p, 10, free=None, what="x") == 2 * states_bytes(p, 10)
+
+
+@pytest.mark.parametrize("transient", [None, 37.5])
+def test_monitor_analysis_without_kept_states_gives_the_full_summaries(transient):
+    """The monitor's LiveAnalysis holding only the live window (swarm run without
+    --trajectory): the final summary and every live status equal those of the analysis
+    that keeps every snapshot, though its ring of snapshots wrapped around many times."""
+    from swarmdelay.analysis.live import LIVE_WINDOW, STATUS_EVERY, LiveAnalysis
+    p = SwarmParams(n_agents=8, eps=0.25, t_end=2.6 * LIVE_WINDOW)
+    every = 100
+    full = LiveAnalysis(p.dt, p.n_agents, p.n_steps, every)
+    lean = LiveAnalysis(p.dt, p.n_agents, p.n_steps, every, keep_states=False, transient=transient)
+    statuses = []
+
+    def feed(step, r, v, frac):
+        full.add_state(step, r, v, frac)
+        lean.add_state(step, r, v, frac)
+        t = step * p.dt
+        a, b = full.due_status(t), lean.due_status(t)
+        assert (a is None) == (b is None)
+        if a is not None:
+            statuses.append(t)
+            assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True), t
+    Simulator(p).run(save_every=p.n_steps, observer=feed)
+    assert len(statuses) >= int(p.t_end / STATUS_EVERY) - 1
+    held = lean.positions.shape[0]
+    assert held == LiveAnalysis.held_snapshots(p.dt, every) < full.positions.shape[0] / 2
+    a, b = full.summary(transient), lean.summary(transient)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert b["metrics"]["window"] == a["metrics"]["window"]
+    tail = lean.trajectory()
+    assert np.array_equal(tail.positions, full.positions[-held:])
+    assert np.array_equal(tail.t, full.trajectory().t[-held:])

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..trajectory import Trajectory
-from .summary import summarize
+from .summary import AnalysisWindow, summarize
 
 #: the live classification is due every this many simulated time units
 STATUS_EVERY = 50.0
@@ -34,23 +34,39 @@ from .poincare import locate_crossing
 class LiveAnalysis:
     """Accumulate a run of ``n_steps`` steps of size ``dt``.
 
-    Memory: 5 doubles per step for the CoM series, 4N doubles per recorded snapshot,
+    Memory: 5 doubles per step for the CoM series and 4N doubles per held snapshot,
     allocated and touched up front (NaN-filled), so the resident size is set at the start
-    of a run and stays flat however long it goes.
+    of a run and stays flat however long it goes. ``keep_states=True`` holds every
+    snapshot (for :meth:`trajectory`'s whole run). ``keep_states=False`` holds only the
+    snapshots of the last LIVE_WINDOW time units (a ring: what the live status reads) and
+    accumulates the spatial metrics of the final summary's window (from ``transient``,
+    None: half the run) as the snapshots arrive
+    (:class:`~swarmdelay.analysis.summary.AnalysisWindow`), so the summary of a completed
+    run is the one of the whole run, bit for bit, and memory does not grow with N x t_end.
+    A run that stops early is summarised from the snapshots still held.
     """
 
-    def __init__(self, dt: float, n_agents: int, n_steps: int, record_every: int = 10):
+    def __init__(self, dt: float, n_agents: int, n_steps: int, record_every: int = 10,
+                 keep_states: bool = True, transient: float | None = None):
         self.dt = float(dt)
         self.n = int(n_agents)
         self.n_steps = int(n_steps)
         self.record_every = int(record_every)
+        self.keep_states = bool(keep_states)
         size = self.n_steps + 1
         self.com = np.full((size, 2), np.nan)
         self.com_velocity = np.full((size, 2), np.nan)
         self.delayed_fraction = np.full(size, np.nan)
         n_snap = self.n_steps // self.record_every + 1
-        self.positions = np.full((n_snap, self.n, 2), np.nan)
-        self.velocities = np.full((n_snap, self.n, 2), np.nan)
+        if self.keep_states:
+            n_hold, self._window = n_snap, None
+        else:
+            n_hold = min(n_snap, self.held_snapshots(dt, record_every))
+            self._window = AnalysisWindow(self.n, self.dt * np.arange(size),
+                                          self.dt * self.record_every * np.arange(n_snap),
+                                          transient)
+        self.positions = np.full((n_hold, self.n, 2), np.nan)
+        self.velocities = np.full((n_hold, self.n, 2), np.nan)
         self.steps_done = 0      # CoM samples held (steps 0 .. steps_done - 1)
         self.snapshots = 0
         self.crossing_times: list[float] = []
@@ -58,6 +74,11 @@ class LiveAnalysis:
         self.crossing_points: list[np.ndarray] = []
         self._pending: list[int] = []   # brackets [i, i+1] waiting for sample i+2
         self._next_status = STATUS_EVERY
+
+    @staticmethod
+    def held_snapshots(dt: float, record_every: int) -> int:
+        """Snapshots a ``keep_states=False`` analysis holds: the last LIVE_WINDOW time units."""
+        return int(LIVE_WINDOW / (float(dt) * int(record_every))) + 2
 
     # ---- input -----------------------------------------------------------------------
     def add_state(self, step: int, positions: np.ndarray, velocities: np.ndarray,
@@ -98,8 +119,11 @@ class LiveAnalysis:
         if j != self.snapshots:
             raise ValueError(f"snapshot of step {step} out of order (expected step "
                              f"{self.snapshots * self.record_every})")
-        self.positions[j] = positions
-        self.velocities[j] = velocities
+        h = j % self.positions.shape[0]
+        self.positions[h] = positions
+        self.velocities[h] = velocities
+        if self._window is not None:
+            self._window.add(j, self.positions[h], self.velocities[h])
         self.snapshots = j + 1
 
     def _find_crossings(self, k: int) -> list:
@@ -130,13 +154,22 @@ class LiveAnalysis:
 
     # ---- output ----------------------------------------------------------------------
     def trajectory(self, params=None) -> Trajectory:
-        """What has been taken so far, as the run record (views, not copies)."""
+        """What has been taken so far, as the run record (views, not copies, when every
+        snapshot is kept; else the snapshots held, oldest first, and the window metrics)."""
         s, j = self.steps_done, self.snapshots
-        return Trajectory(t=self.dt * self.record_every * np.arange(j),
-                          positions=self.positions[:j], velocities=self.velocities[:j],
+        if self.keep_states:
+            t, pos, vel, window = (self.dt * self.record_every * np.arange(j), self.positions[:j],
+                                   self.velocities[:j], None)
+        else:
+            held = np.arange(max(0, j - self.positions.shape[0]), j)
+            rows = held % self.positions.shape[0]
+            t, pos, vel = self.dt * self.record_every * held, self.positions[rows], self.velocities[rows]
+            window = self._window.result()
+        return Trajectory(t=t, positions=pos, velocities=vel,
                           com_t=self.dt * np.arange(s), com=self.com[:s],
                           com_velocity=self.com_velocity[:s],
-                          delayed_fraction=self.delayed_fraction[:s], params=params)
+                          delayed_fraction=self.delayed_fraction[:s], params=params,
+                          window_metrics=window)
 
     def due_status(self, t: float) -> dict[str, Any] | None:
         """The live summary when one is due at time ``t`` (every STATUS_EVERY), else None."""

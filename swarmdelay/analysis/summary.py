@@ -65,3 +65,38 @@ def summarize(result, transient: float | None = None) -> dict[str, Any]:
     return analyze_run(result.com_t, result.com, result.com_velocity, result.t,
                        result.positions, result.velocities, transient,
                        result.delayed_fraction, getattr(result, "window_metrics", None))
+
+
+class AnalysisWindow:
+    """The spatial metrics of the samples :func:`analyze_run` will take as its window,
+    accumulated one sample at a time so that the samples need not be kept.
+
+    ``com_t`` are the run's CoM times as its record will hold them (the window starts at
+    ``com_t[0] + transient``, transient None: half the run), ``sample_t`` the times of its
+    whole-swarm samples. :meth:`result` is the run record's ``window_metrics``, which
+    ``analyze_run`` uses when the start is its own (else it reads the samples given)."""
+
+    def __init__(self, n_agents: int, com_t: np.ndarray, sample_t: np.ndarray,
+                 transient: float | None):
+        from .metrics import RunningSwarmMetrics
+        c0, c1 = float(com_t[0]), float(com_t[-1])
+        if transient is None:
+            transient = DEFAULT_TRANSIENT_FRACTION * (c1 - c0)
+        self.start = c0 + transient
+        inside = np.nonzero(np.asarray(sample_t) >= self.start)[0]
+        #: index of the first sample inside the window
+        self.first = int(inside[0]) if len(inside) else len(sample_t)
+        self.metrics = RunningSwarmMetrics(n_agents)
+
+    def add(self, index: int, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Sample number ``index`` (in order); taken when inside the window."""
+        if index >= self.first:
+            self.metrics.add(positions, velocities)
+
+    def result(self) -> dict | None:
+        """``{"start", "samples", "metrics"}`` of the samples so far (None: none yet)."""
+        if self.metrics.samples == 0:
+            return None
+        return {"start": self.start, "samples": self.metrics.samples,
+                "metrics": self.metrics.result()}
+

@@ -126,7 +126,8 @@ class SwarmRecorder:
 def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int = 1,
                       n_steps: int | None = None, progress: ProgressFn | None = None,
                       progress_every: int = 1000, pose_every: int = POSE_EVERY,
-                      observer=None) -> Trajectory:
+                      observer=None, keep_states: bool = True,
+                      transient: float | None = None) -> Trajectory:
     """Run ``sim`` like :meth:`Simulator.run`, recording every step as the monitor node does.
 
     Each step is handed, once its delayed fraction is known (after the next step), to the
@@ -138,6 +139,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
     The returned arrays equal those of ``Simulator.run`` with the same arguments (a test
     checks this); ``result.extra["live"]`` is the LiveAnalysis. ``observer(step, r, v,
     frac, live)``, if given, is called after each step is recorded (the live view).
+    ``keep_states=False`` (with the summary's ``transient``): neither the run nor the
+    analysis keeps the agent samples (they are in the bag), see :meth:`Simulator.run`.
     """
     from ..analysis.live import LiveAnalysis
     p = sim.params
@@ -146,7 +149,7 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
         raise ValueError(f"save_every={save_every}: must be >= 1")
     if sim.step_index != 0:
         raise ValueError("record_simulation records a run from step 0 (the bag's stamps are step * dt)")
-    live = LiveAnalysis(p.dt, p.n_agents, n_steps, save_every)
+    live = LiveAnalysis(p.dt, p.n_agents, n_steps, save_every, keep_states, transient)
     cadence = Cadence(p.dt, save_every, pose_every)
 
     def emit(step: int, r: np.ndarray, v: np.ndarray, frac: float) -> None:
@@ -159,7 +162,8 @@ def record_simulation(sim: Simulator, recorder: SwarmRecorder, save_every: int =
             observer(step, r, v, frac, live)
 
     result = sim.run(n_steps=n_steps, save_every=save_every, progress=progress,
-                     progress_every=progress_every, observer=emit)
+                     progress_every=progress_every, observer=emit, keep_states=keep_states,
+                     transient=transient)
     for topic, t, data in cadence.crossing_messages(live.finalize()):
         recorder.write(topic, t, data)
     result.extra["live"] = live
