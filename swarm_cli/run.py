@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     # the monitor keeps every recorded state only for --trajectory (they are in the bag)
     check_fits(params, settings.record_every, common.available_memory(), "swarm run",
                keep_states=bool(opts["trajectory"]),
-               held=LiveAnalysis.held_snapshots(params.dt, settings.record_every))
+               held=LiveAnalysis.held_snapshots(params.dt, settings.record_every, params.n_agents))
     # build the initial condition here once, so a bad one fails before any process starts
     from swarmdelay.initial import initial_state
     initial_state(params)

@@ -126,10 +126,28 @@ def test_monitor_analysis_without_kept_states_gives_the_full_summaries(transient
     Simulator(p).run(save_every=p.n_steps, observer=feed)
     assert len(statuses) >= int(p.t_end / STATUS_EVERY) - 1
     held = lean.positions.shape[0]
-    assert held == LiveAnalysis.held_snapshots(p.dt, every) < full.positions.shape[0] / 2
+    assert held == LiveAnalysis.held_snapshots(p.dt, every, p.n_agents) < full.positions.shape[0] / 2
     a, b = full.summary(transient), lean.summary(transient)
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     assert b["metrics"]["window"] == a["metrics"]["window"]
     tail = lean.trajectory()
     assert np.array_equal(tail.positions, full.positions[-held:])
     assert np.array_equal(tail.t, full.trajectory().t[-held:])
+
+
+def test_monitor_analysis_capped_by_memory_still_gives_the_full_final_summary(monkeypatch):
+    """At large N the held snapshots are capped by bytes (fewer than the live window's):
+    the final summary is still the full analysis's, bit for bit."""
+    from swarmdelay.analysis import live as live_mod
+    p = SwarmParams(n_agents=20, eps=0.5, t_end=60.0)
+    monkeypatch.setattr(live_mod, "LIVE_SNAPSHOT_BYTES", 32 * 20 * 5)   # 5 snapshots
+    full = live_mod.LiveAnalysis(p.dt, p.n_agents, p.n_steps, 10)
+    lean = live_mod.LiveAnalysis(p.dt, p.n_agents, p.n_steps, 10, keep_states=False)
+    assert lean.positions.shape[0] == 5
+
+    def feed(step, r, v, frac):
+        full.add_state(step, r, v, frac)
+        lean.add_state(step, r, v, frac)
+    Simulator(p).run(save_every=p.n_steps, observer=feed)
+    a, b = full.summary(), lean.summary()
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)

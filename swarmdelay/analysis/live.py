@@ -28,6 +28,10 @@ STATUS_EVERY = 50.0
 #: window, once); measured: over 100,000 steps the monitor's resident memory grew by 42 MB
 #: when every status analysed the whole half-run so far
 LIVE_WINDOW = 200.0
+#: at most this many bytes of snapshots held by an analysis that keeps no states (so at
+#: large N the live status reads fewer than the LIVE_WINDOW's snapshots; the final
+#: summary is exact regardless)
+LIVE_SNAPSHOT_BYTES = 256_000_000
 from .poincare import locate_crossing
 
 
@@ -38,7 +42,8 @@ class LiveAnalysis:
     allocated and touched up front (NaN-filled), so the resident size is set at the start
     of a run and stays flat however long it goes. ``keep_states=True`` holds every
     snapshot (for :meth:`trajectory`'s whole run). ``keep_states=False`` holds only the
-    snapshots of the last LIVE_WINDOW time units (a ring: what the live status reads) and
+    snapshots of the last LIVE_WINDOW time units (a ring: what the live status reads; at
+    most LIVE_SNAPSHOT_BYTES, so fewer at large N) and
     accumulates the spatial metrics of the final summary's window (from ``transient``,
     None: half the run) as the snapshots arrive
     (:class:`~swarmdelay.analysis.summary.AnalysisWindow`), so the summary of a completed
@@ -61,7 +66,7 @@ class LiveAnalysis:
         if self.keep_states:
             n_hold, self._window = n_snap, None
         else:
-            n_hold = min(n_snap, self.held_snapshots(dt, record_every))
+            n_hold = min(n_snap, self.held_snapshots(dt, record_every, self.n))
             self._window = AnalysisWindow(self.n, self.dt * np.arange(size),
                                           self.dt * self.record_every * np.arange(n_snap),
                                           transient)
@@ -76,9 +81,11 @@ class LiveAnalysis:
         self._next_status = STATUS_EVERY
 
     @staticmethod
-    def held_snapshots(dt: float, record_every: int) -> int:
-        """Snapshots a ``keep_states=False`` analysis holds: the last LIVE_WINDOW time units."""
-        return int(LIVE_WINDOW / (float(dt) * int(record_every))) + 2
+    def held_snapshots(dt: float, record_every: int, n_agents: int) -> int:
+        """Snapshots a ``keep_states=False`` analysis holds: the last LIVE_WINDOW time
+        units, or as many as LIVE_SNAPSHOT_BYTES hold (4 doubles per agent each)."""
+        return min(int(LIVE_WINDOW / (float(dt) * int(record_every))) + 2,
+                   max(2, LIVE_SNAPSHOT_BYTES // (32 * max(int(n_agents), 1))))
 
     # ---- input -----------------------------------------------------------------------
     def add_state(self, step: int, positions: np.ndarray, velocities: np.ndarray,
