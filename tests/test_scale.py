@@ -72,9 +72,9 @@ def test_agents_on_another_host_give_the_simulators_trajectory(swarm_cmd, tmp_pa
     assert np.array_equal(np.load(traj)["positions"], sim["positions"])
 
 
-def _rss_kb(pid):
+def _rss_kb(pid, field="VmRSS"):
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
+        if line.startswith(field + ":"):
             return int(line.split()[1])
     return None
 
@@ -98,7 +98,9 @@ def test_soak_100k_steps_with_flat_memory(swarm_cmd, tmp_path):
         kids = {k: cmd_of(k) for k in children_of(proc.pid)}
         t0 = time.monotonic()
         while proc.poll() is None:
-            sample = {name: _rss_kb(k) for k, name in kids.items() if Path(f"/proc/{k}").exists()}
+            sample = {name + suffix: _rss_kb(k, field) for k, name in kids.items()
+                      for suffix, field in (("", "VmRSS"), (" anon", "RssAnon"), (" shmem", "RssShmem"))
+                      if Path(f"/proc/{k}").exists()}
             if sample and all(sample.values()):
                 series.append((time.monotonic() - t0, sample))
             time.sleep(2)
