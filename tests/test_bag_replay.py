@@ -231,7 +231,8 @@ def test_monitor_node_fed_by_replay_computes_the_original_run(ros_domain, swarm_
 
 
 class VirtualClock:
-    """A wall clock that moves only when the replay sleeps or publishes (``cost`` s each)."""
+    """A simulated clock injected in place of the wall clock: it moves only when the
+    replay sleeps or publishes (``cost`` s each), so the pacing test never reads real time."""
 
     def __init__(self, cost: float = 0.0):
         self.now, self.cost = 1000.0, cost
@@ -246,7 +247,7 @@ class VirtualClock:
 
 @pytest.mark.parametrize("rate,cost", [(2.0, 0.0), (0.5, 0.0), (2.0, 0.003)])
 def test_replay_pacing_keeps_rate_without_drift(ros_domain, small_bag, rate, cost):
-    """Each message goes out when (stamp - first stamp) / rate wall seconds have passed since
+    """Each message goes out when (stamp - first stamp) / rate seconds of the replay clock have passed since
     the start, measured on an injected clock: not before, not late by more than one
     message's cost, and with no accumulated drift when publishing itself takes time."""
     import rclpy
@@ -270,11 +271,12 @@ def test_replay_pacing_keeps_rate_without_drift(ros_domain, small_bag, rate, cos
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     ns = np.array([s for s, _ in sent], dtype=np.int64)
-    wall = np.array([w for _, w in sent]) - start
+    # the injected clock's readings, not wall time: nothing here depends on the machine
+    virtual = np.array([w for _, w in sent]) - start
     target = (ns - ns[0]) * 1e-9 / rate
     assert res.published["/swarm/com"] == len(sent) == 1601  # t = 0 .. 16 at dt 0.01
-    assert (wall >= target - 1e-9).all()                     # never early
+    assert (virtual >= target - 1e-9).all()                     # never early
     # never later than the messages since the last sleep cost (all stamps here are 0.01 s
-    # apart, i.e. 0.01/rate s of wall time: with cost < that, at most one message's cost)
-    assert (wall - target <= cost + 1e-9).all()
-    assert abs(wall[-1] - 16.0 / rate) <= cost + 1e-9        # the whole bag in duration / rate
+    # apart, i.e. 0.01/rate s of replay-clock time: with cost < that, at most one message's cost)
+    assert (virtual - target <= cost + 1e-9).all()
+    assert abs(virtual[-1] - 16.0 / rate) <= cost + 1e-9        # the whole bag in duration / rate
