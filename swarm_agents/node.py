@@ -110,17 +110,12 @@ class AgentGroupNode(Node):
         rs, vs = self.stepper.stage_state(s)
         self._rs = rs
         last = wire.stages_ahead(self._a, s)
-        ahead = self._positions_ahead(s, last, vs) if last > s else ()
+        ahead = self.stepper.positions_ahead(s, last, vs) if last > s else ()
         self._last_up = wire.wrap_cdr(wire.encode_up(
             self.settings.run_id, self.step, s, self.group, rs, vs, ahead))
         self._ahead = dict(zip(range(s + 1, last + 1), ahead))
         self._sent_upto = last
         self.pub.publish(self._last_up)
-
-    def _positions_ahead(self, s0: int, last: int, vs0: np.ndarray) -> list[np.ndarray]:
-        """Positions of stages s0+1..last, the bits the stepper will compute (checked in
-        :meth:`_check_ahead`)."""
-        return self.stepper.positions_ahead(s0, last, vs0)
 
     def _check_ahead(self, s: int, rs: np.ndarray) -> None:
         sent = self._ahead.get(s)
