@@ -6,7 +6,8 @@ for a single snapshot. Lengths are in the model's units (the free agent's speed 
 from __future__ import annotations
 
 import numpy as np
-from scipy.cluster.hierarchy import fcluster, linkage
+
+from .clusters import cluster_labels as _single_linkage
 
 #: Two agents closer than this (length units) belong to the same cluster (single linkage).
 #: It is the paper's repulsion length l_r = 0.05, far below the ring radius ~0.7.
@@ -64,11 +65,9 @@ def polarization(velocities: np.ndarray) -> np.ndarray:
 
 
 def cluster_labels(snapshot: np.ndarray, distance: float = CLUSTER_DISTANCE) -> np.ndarray:
-    """Single-linkage clusters of one snapshot (N, 2): a label 1..C per agent."""
-    snapshot = np.asarray(snapshot, dtype=float)
-    if len(snapshot) < 2:
-        return np.ones(len(snapshot), dtype=int)
-    return fcluster(linkage(snapshot, method="single"), t=distance, criterion="distance")
+    """Single-linkage clusters of one snapshot (N, 2) cut at ``distance`` (agents joined by
+    a chain of links <= ``distance``): a label 1..C per agent (:mod:`.clusters`, O(N log N))."""
+    return _single_linkage(snapshot, distance)
 
 
 def cluster_count(snapshot: np.ndarray, distance: float = CLUSTER_DISTANCE,
