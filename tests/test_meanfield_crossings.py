@@ -153,3 +153,31 @@ def test_transverse_multiplier_of_an_unstable_line_orbit_by_direct_integration()
     ratio = dy[1:] / dy[:-1]
     assert np.max(np.abs(run.R[:, 1])) < 1e-4          # still linear
     assert ratio[-5:] == pytest.approx(lam.real, abs=2e-5)   # measured: 1e-6
+
+
+def test_orbit_stability_keeps_every_unstable_multiplier():
+    """The collocation stability of an orbit with more unstable multipliers than the eight
+    stable ones it keeps per block: the small circle at a = 2, tau = 10 has 13 roots with
+    Re mu > 0 by the argument principle; the collocation list carries all 13 (it used to
+    stop at 8)."""
+    from swarmdelay.meanfield import Mesh
+    from swarmdelay.meanfield.continuation import stability
+
+    circle = min(circular_orbits(MeanFieldParams(a=2.0, tau=10.0, eps=0.1, k=100.0)), key=lambda o: o.rho)
+    n_roots = unstable_roots(circle)
+    assert n_roots > 8
+
+    class _OnMesh:  # the circle as stability() sees an orbit: with its own mesh
+        def __init__(self, orbit, mesh):
+            self._orbit, self.mesh = orbit, mesh
+
+        def __getattr__(self, name):
+            return getattr(self._orbit, name)
+
+        def __call__(self, t):
+            return self._orbit(t)
+
+    mults, blocks, err = stability(_OnMesh(circle, Mesh.uniform(40, 7)), n_keep=2)
+    assert err < 1e-6
+    assert int(np.sum(np.abs(mults) > 1.0)) == n_roots
+    assert len(mults) == n_roots + 2 and set(blocks) == {"full"}

@@ -48,19 +48,26 @@ from .params import CollocationSettings, ContinuationSettings
 _REAL_TOL = 1e-6
 
 
+def _kept(nontrivial: np.ndarray, n_keep: int) -> np.ndarray:
+    """Every unstable multiplier and the ``n_keep`` largest stable ones (decreasing
+    modulus): the unstable count is never cut short, however many there are."""
+    return nontrivial[:int(np.sum(np.abs(nontrivial) > 1.0)) + n_keep]
+
+
 def stability(orbit: PeriodicOrbit, n_keep: int = 8):
-    """Nontrivial multipliers (decreasing modulus), their blocks and the worst trivial
+    """Nontrivial multipliers (decreasing modulus): all the unstable ones and the
+    ``n_keep`` largest stable ones per block; their blocks and the worst trivial
     multiplier error. Line orbits: both blocks; planar orbits: the full problem."""
     if orbit.dim == 1:
         par = floquet(orbit, block="parallel")
         tra = floquet(orbit, block="transverse")
-        mults = np.concatenate([par.nontrivial[:n_keep], tra.nontrivial[:n_keep]])
-        blocks = np.array(["parallel"] * min(n_keep, par.nontrivial.size)
-                          + ["transverse"] * min(n_keep, tra.nontrivial.size))
+        mp, mt = _kept(par.nontrivial, n_keep), _kept(tra.nontrivial, n_keep)
+        mults = np.concatenate([mp, mt])
+        blocks = np.array(["parallel"] * mp.size + ["transverse"] * mt.size)
         err = max(par.trivial_error, tra.trivial_error)
     else:
         fr = floquet(orbit)
-        mults = fr.nontrivial[:n_keep]
+        mults = _kept(fr.nontrivial, n_keep)
         blocks = np.array(["full"] * mults.size)
         err = fr.trivial_error
     order = np.argsort(-np.abs(mults), kind="stable")
