@@ -165,7 +165,11 @@ def test_orbit_stability_keeps_every_unstable_multiplier():
 
     circle = min(circular_orbits(MeanFieldParams(a=2.0, tau=10.0, eps=0.1, k=100.0)), key=lambda o: o.rho)
     n_roots = unstable_roots(circle)
-    assert n_roots > 8
+    assert n_roots > 9
+    # the circle's own exponents carry them all too (12 roots minus 3 trivial used to stop at 9)
+    assert int(np.sum(circle.nontrivial_exponents().real > 0)) == n_roots
+    described = np.array([complex(*m) for m in circle.describe()["multipliers"]])
+    assert int(np.sum(np.abs(described) > 1.0 + 1e-9)) == n_roots
 
     class _OnMesh:  # the circle as stability() sees an orbit: with its own mesh
         def __init__(self, orbit, mesh):

@@ -129,11 +129,7 @@ def _circle_special(kind, pt: Point, free, mu=None, **sides) -> SpecialPoint:
 def _point(base, free, x, t) -> Point:
     par = _params(base, free, x[1])
     orb = CircularOrbit(par, float(x[0]), float(math.sqrt(1.0 - x[0] / math.tan(0.5 * x[0] * par.tau)) / x[0]))
-    mu = orb.nontrivial_exponents()
-    count = 12
-    while mu.size and mu[-1].real > 0 and count < 48:
-        count *= 2  # every unstable exponent must be in the list: take more
-        mu = orb.nontrivial_exponents(count, max(48, 2 * count))
+    mu = orb.nontrivial_exponents()  # every unstable one among them
     with np.errstate(over="ignore"):
         mults = np.exp(mu * orb.period)
     return Point(orb, float(x[1]), t.copy(), mults[np.argsort(-np.abs(mults), kind="stable")],

@@ -92,7 +92,9 @@ class CircularOrbit:
     def describe(self) -> dict:
         """The circle's entries in a special point's summary (with all its multipliers,
         trivial ones included)."""
-        mults = [complex(m) for m in self.multipliers(11)] if self.rho > 1e-9 else []
+        count = len(self.nontrivial_exponents()) + 3
+        mults = ([complex(m) for m in self.multipliers(count, max(48, 2 * count))]
+                 if self.rho > 1e-9 else [])
         return {"family": "circle", "period": self.period, "omega": self.omega,
                 "amplitude": self.rho, "norm": self.norm,
                 "multipliers": [[m.real, m.imag] for m in mults]}
@@ -163,8 +165,21 @@ class CircularOrbit:
         m = np.exp(self.exponents(count, n) * self.period)
         return m[np.argsort(-np.abs(m), kind="stable")]
 
-    def nontrivial_exponents(self, count: int = 12, n: int = 48) -> np.ndarray:
-        """Exponents without mu = 0 and mu = +-i w (the three closest to those)."""
+    def nontrivial_exponents(self, count: int | None = None, n: int = 48) -> np.ndarray:
+        """Exponents without mu = 0 and mu = +-i w (the three closest to those), by
+        decreasing Re mu. ``count`` None: 12 roots, doubled (up to 48, with a finer
+        discretisation) while the list still ends on an unstable one, so that every
+        unstable exponent is in it."""
+        if count is not None:
+            return self._nontrivial(count, n)
+        count = 12
+        mu = self._nontrivial(count, n)
+        while mu.size and mu[-1].real > 0 and count < 48:
+            count *= 2
+            mu = self._nontrivial(count, max(n, 2 * count))
+        return mu
+
+    def _nontrivial(self, count: int, n: int) -> np.ndarray:
         mu = list(self.exponents(count, n))
         for target in (0.0, 1j * self.omega, -1j * self.omega):
             j = int(np.argmin([abs(x - target) for x in mu]))
