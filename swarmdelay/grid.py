@@ -60,6 +60,8 @@ STRIP_POINTS = 4.0
 #: Mean number of delayed positions per (strip, column) cell of the column index.
 CELL_POINTS = 0.5
 _SLACK = 1e-9
+#: Slots of the band tested together (independent sums, combined in a fixed order).
+LANES = 16
 #: Fewest receivers for which the rows are computed on several threads.
 PARALLEL_MIN_RECEIVERS = 2000
 _NO_WORK = np.zeros((1, 3), np.int64)   # the work counts, not asked for
@@ -154,10 +156,12 @@ def _bin(rd, rn, strip_points, cell_points):
                     perm[u] = perm[u - 1]
                     u -= 1
                 perm[u] = j
-    sx = np.empty(n)
-    sy = np.empty(n)
-    swx = np.empty(n)
-    swy = np.empty(n)
+    # LANES slots of padding: the band loop reads whole groups of LANES slots and masks
+    # those past a segment's end
+    sx = np.zeros(n + LANES)
+    sy = np.zeros(n + LANES)
+    swx = np.zeros(n + LANES)
+    swy = np.zeros(n + LANES)
     # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     cwx = np.empty(n + nrows)
     cwy = np.empty(n + nrows)
@@ -191,7 +195,7 @@ def _bin(rd, rn, strip_points, cell_points):
 
 
 @njit(cache=True, inline="always")
-def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
+def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes):
     (x0, y0, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy, swx, swy,
      cwx, cwy, cx0, cy0, sumx, sumy) = grid
     n = rd.shape[0]
@@ -204,11 +208,23 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     et = eps + 4.0 * s          # beyond: surely delayed
     ei = eps - 4.0 * s          # within: surely undelayed
     cnt = 0
-    fcnt = 0.0  # the band's count (exact: whole numbers far below 2^53)
     strips = 0
     tested = 0
     wx = 0.0
     wy = 0.0
+    # the band's sums in LANES independent chains (slot q0 + LANES m + l of a segment goes
+    # to lane l), so consecutive slots do not wait on one another's additions; the lanes
+    # are combined in a fixed order at the end: the same bits on any thread and batch
+    # the band's count and sums in LANES independent lanes (slot qa + LANES m + l of a
+    # segment goes to lane l): a loop the compiler vectorises without reordering any sum;
+    # the lanes are then added in a fixed order, so the bits depend on nothing but the
+    # receiver and the grid (not on threads or batches)
+    ac = lanes[0]
+    ax = lanes[1]
+    ay = lanes[2]
+    ac[:] = 0.0
+    ax[:] = 0.0
+    ay[:] = 0.0
     r_lo = _index(py - et - s, y0, ihs, nrows)
     r_hi = _index(py + et + s, y0, ihs, nrows)
     for r in range(r_lo, r_hi + 1):
@@ -243,20 +259,33 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
                 cnt += q2 - q1
                 wx += cwx[q2 + r] - cwx[q1 + r]
                 wy += cwy[q2 + r] - cwy[q1 + r]
-        # the rest, left [q0, q1) and right [q2, q3), pair by pair in one loop without
-        # branches (slot t of the loop is q0 + t on the left, q2 + t - (q1 - q0) on the right)
+        # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at a time
+        # without branches (slots past the segment's end are masked out)
         strips += 1
         tested += q3 - q2 + q1 - q0
-        nl = q1 - q0
-        jump = q2 - q1
-        for t in range(nl + q3 - q2):
-            q = np.uint64(q0 + t + (jump if t >= nl else 0))  # unsigned: no wraparound code
-            dx = px - sx[q]
-            dy = py - sy[q]
-            u = 0.0 if dx * dx + dy * dy > eps2 else 1.0
-            fcnt += u
-            wx += u * swx[q]
-            wy += u * swy[q]
+        for side in range(2):
+            qa = q0 if side == 0 else q2
+            qb = q1 if side == 0 else q3
+            for q in range(qa, qb, LANES):
+                m = qb - q
+                for l in range(LANES):
+                    qq = np.uint64(q + l)   # unsigned: no wraparound code
+                    dx = px - sx[qq]
+                    dy = py - sy[qq]
+                    # the pairwise predicate (delayed iff d^2 > eps^2), and lanes past the end
+                    u = 0.0 if (dx * dx + dy * dy > eps2) | (l >= m) else 1.0
+                    ac[l] += u
+                    ax[l] += u * swx[qq]
+                    ay[l] += u * swy[qq]
+    cband = 0.0   # exact: whole numbers far below 2^53
+    bx = 0.0
+    by = 0.0
+    for l in range(LANES):
+        cband += ac[l]
+        bx += ax[l]
+        by += ay[l]
+    wx += bx
+    wy += by
     # the receiver's own slot is not a sender
     dx = px - rd[i, 0]
     dy = py - rd[i, 1]
@@ -268,7 +297,7 @@ def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     ty = (sumy - (rd[i, 1] - cy0)) + wy
     attr[g, 0] = (n - 1) * (px - cx0) - tx
     attr[g, 1] = (n - 1) * (py - cy0) - ty
-    hsum[g] = (n - 1) - (cnt + int(fcnt))
+    hsum[g] = (n - 1) - (cnt + int(cband))
     if work.shape[0] == attr.shape[0]:  # asked for (else the (1, 3) stand-in): the work done
         work[g, 0] = strips
         work[g, 1] = tested
@@ -283,15 +312,23 @@ def _order(r_recv, x0, y0, ihs, ihc, ncols, nrows):
 
 @njit(cache=True)
 def _query_serial(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
+    lanes = np.empty((3, LANES))
     for k in range(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work)
+        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes)
+
+
+#: Receivers per parallel task (each task has its own lane buffers).
+_CHUNK = 64
 
 
 @njit(cache=True, parallel=True)
 def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
     # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
-    for k in prange(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work)
+    g = r_recv.shape[0]
+    for c in prange((g + _CHUNK - 1) // _CHUNK):
+        lanes = np.empty((3, LANES))
+        for k in range(c * _CHUNK, min(g, (c + 1) * _CHUNK)):
+            _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes)
 
 
 def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
