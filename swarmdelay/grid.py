@@ -195,113 +195,168 @@ def _bin(rd, rn, strip_points, cell_points):
 
 
 @njit(cache=True, inline="always")
-def _one(g, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes):
+def _chords(r, px, py, s, et, ei, x0, y0, hs, ihc, ncols):
+    """Strip r against the disc around (px, py), without branches or memory reads:
+    (c0, c3, c1, c2, inner, met). Slots in columns left of c0 and right of c3 are
+    farther than eps in x alone (no search: the column index suffices); slots in
+    columns strictly between c1 and c2 are surely within eps when ``inner``; ``met``
+    says whether the disc can reach the strip at all."""
+    blo = y0 + r * hs - s
+    bhi = y0 + (r + 1) * hs + s
+    dymin = blo - py if py < blo else (py - bhi if py > bhi else 0.0)
+    dymax = max(abs(blo - py), abs(bhi - py))
+    met = not (dymin > et)
+    # when met, dymin <= et, so the max() changes nothing
+    wt = math.sqrt(max(et * et - dymin * dymin, 0.0)) + 2.0 * s
+    # within wi of px in x and dymax in y: surely within eps (when ei > dymax)
+    wi = math.sqrt(max(ei * ei - dymax * dymax, 0.0)) - 2.0 * s
+    inner = (ei > dymax) & (wi > 0.0)
+    return (_index(px - wt, x0, ihc, ncols), _index(px + wt, x0, ihc, ncols),
+            _index(px - wi, x0, ihc, ncols), _index(px + wi, x0, ihc, ncols), inner, met)
+
+
+#: Receivers (consecutive in cell order) whose strip geometry is computed together.
+BLOCK = 16
+#: Strips per pass of a block's geometry (bounds the scratch space).
+_WINDOW = 32
+
+
+@njit(cache=True, inline="always")
+def _block(k0, k1, order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, scratch):
+    """Receivers order[k0:k1] (at most BLOCK). Their chords are computed strip by strip
+    for the whole block (a loop over receivers without branches, which the compiler
+    vectorises), then each receiver sums its own strips in increasing order: every
+    receiver's arithmetic is exactly what it would be alone, whatever the block."""
     (x0, y0, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy, swx, swy,
      cwx, cwy, cx0, cy0, sumx, sumy) = grid
+    lanes, fs, iq, ist = scratch
     n = rd.shape[0]
     eps2 = eps * eps
-    i = recv_idx[g]
-    px = r_recv[g, 0]
-    py = r_recv[g, 1]
-    # margins far above the rounding of every coordinate and strip bound involved
-    s = _SLACK * (hs + hc + eps + absmax + abs(px) + abs(py))
-    et = eps + 4.0 * s          # beyond: surely delayed
-    ei = eps - 4.0 * s          # within: surely undelayed
-    cnt = 0
-    strips = 0
-    tested = 0
-    wx = 0.0
-    wy = 0.0
-    # the band's sums in LANES independent chains (slot q0 + LANES m + l of a segment goes
-    # to lane l), so consecutive slots do not wait on one another's additions; the lanes
-    # are combined in a fixed order at the end: the same bits on any thread and batch
-    # the band's count and sums in LANES independent lanes (slot qa + LANES m + l of a
-    # segment goes to lane l): a loop the compiler vectorises without reordering any sum;
-    # the lanes are then added in a fixed order, so the bits depend on nothing but the
-    # receiver and the grid (not on threads or batches)
-    ac = lanes[0]
-    ax = lanes[1]
-    ay = lanes[2]
-    ac[:] = 0.0
-    ax[:] = 0.0
-    ay[:] = 0.0
-    r_lo = _index(py - et - s, y0, ihs, nrows)
-    r_hi = _index(py + et + s, y0, ihs, nrows)
-    for r in range(r_lo, r_hi + 1):
-        blo = y0 + r * hs - s
-        bhi = y0 + (r + 1) * hs + s
-        if py < blo:
-            dymin = blo - py
-        elif py > bhi:
-            dymin = py - bhi
-        else:
-            dymin = 0.0
-        if dymin > et:
-            continue
-        dymax = max(abs(blo - py), abs(bhi - py))
-        # slots before q0 and from q3 on lie in columns left of px - wt and right of
-        # px + wt: farther than eps in x alone; no search, the column index suffices
-        wt = math.sqrt(et * et - dymin * dymin) + 2.0 * s
-        base = r * ncols
-        q0 = colstart[base + _index(px - wt, x0, ihc, ncols)]
-        q3 = colstart[base + _index(px + wt, x0, ihc, ncols) + 1]
-        q1 = q0
-        q2 = q0
-        if ei > dymax:
-            wi = math.sqrt(ei * ei - dymax * dymax) - 2.0 * s
-            # slots [q1, q2) lie in columns strictly between those of px - wi and px + wi:
-            # within wi of px in x and dymax in y, so surely within eps
-            a1 = colstart[base + _index(px - wi, x0, ihc, ncols) + 1]
-            a2 = colstart[base + _index(px + wi, x0, ihc, ncols)]
-            if wi > 0.0 and a1 < a2:
-                q1 = a1
-                q2 = a2
-                cnt += q2 - q1
-                wx += cwx[q2 + r] - cwx[q1 + r]
-                wy += cwy[q2 + r] - cwy[q1 + r]
-        # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at a time
-        # without branches (slots past the segment's end are masked out)
-        strips += 1
-        tested += q3 - q2 + q1 - q0
-        for side in range(2):
-            qa = q0 if side == 0 else q2
-            qb = q1 if side == 0 else q3
-            for q in range(qa, qb, LANES):
-                m = qb - q
-                for l in range(LANES):
-                    qq = np.uint64(q + l)   # unsigned: no wraparound code
-                    dx = px - sx[qq]
-                    dy = py - sy[qq]
-                    # the pairwise predicate (delayed iff d^2 > eps^2), and lanes past the end
-                    u = 0.0 if (dx * dx + dy * dy > eps2) | (l >= m) else 1.0
-                    ac[l] += u
-                    ax[l] += u * swx[qq]
-                    ay[l] += u * swy[qq]
-    cband = 0.0   # exact: whole numbers far below 2^53
-    bx = 0.0
-    by = 0.0
-    for l in range(LANES):
-        cband += ac[l]
-        bx += ax[l]
-        by += ay[l]
-    wx += bx
-    wy += by
-    # the receiver's own slot is not a sender
-    dx = px - rd[i, 0]
-    dy = py - rd[i, 1]
-    if not (dx * dx + dy * dy > eps2):
-        cnt -= 1
-        wx -= rn[i, 0] - rd[i, 0]
-        wy -= rn[i, 1] - rd[i, 1]
-    tx = (sumx - (rd[i, 0] - cx0)) + wx
-    ty = (sumy - (rd[i, 1] - cy0)) + wy
-    attr[g, 0] = (n - 1) * (px - cx0) - tx
-    attr[g, 1] = (n - 1) * (py - cy0) - ty
-    hsum[g] = (n - 1) - (cnt + int(cband))
-    if work.shape[0] == attr.shape[0]:  # asked for (else the (1, 3) stand-in): the work done
-        work[g, 0] = strips
-        work[g, 1] = tested
-        work[g, 2] = cnt + (1 if not (dx * dx + dy * dy > eps2) else 0)  # taken whole
+    nb = k1 - k0
+    ulo = nrows
+    uhi = -1
+    for b in range(nb):
+        g = order[k0 + b]
+        px = r_recv[g, 0]
+        py = r_recv[g, 1]
+        # margins far above the rounding of every coordinate and strip bound involved
+        s = _SLACK * (hs + hc + eps + absmax + abs(px) + abs(py))
+        fs[0, b] = px
+        fs[1, b] = py
+        fs[2, b] = s
+        fs[3, b] = eps + 4.0 * s          # et; beyond: surely delayed
+        fs[4, b] = eps - 4.0 * s          # ei; within: surely undelayed
+        fs[5, b] = 0.0                    # wx, the whole chords' sums
+        fs[6, b] = 0.0                    # wy
+        r_lo = _index(py - fs[3, b] - s, y0, ihs, nrows)
+        r_hi = _index(py + fs[3, b] + s, y0, ihs, nrows)
+        ist[0, b] = r_lo
+        ist[1, b] = r_hi
+        ist[2, b] = 0                     # senders taken whole
+        ist[3, b] = 0                     # strips met
+        ist[4, b] = 0                     # band slots tested
+        ulo = min(ulo, r_lo)
+        uhi = max(uhi, r_hi)
+        # the band's count and sums in LANES independent lanes (slot qa + LANES m + l of
+        # a segment goes to lane l): a loop the compiler vectorises without reordering
+        # any sum; the lanes are added in a fixed order at the end
+        lanes[b, :, :] = 0.0
+    for w0 in range(ulo, uhi + 1, _WINDOW):
+        w1 = min(w0 + _WINDOW, uhi + 1)
+        for r in range(w0, w1):
+            for b in range(nb):     # vectorised: arithmetic only
+                c0, c3, c1, c2, inner, met = _chords(r, fs[0, b], fs[1, b], fs[2, b], fs[3, b],
+                                                     fs[4, b], x0, y0, hs, ihc, ncols)
+                iq[0, r - w0, b] = c0
+                iq[1, r - w0, b] = c1
+                iq[2, r - w0, b] = c2
+                iq[3, r - w0, b] = c3
+                iq[4, r - w0, b] = met + 2 * inner
+            base = r * ncols
+            for b in range(nb):     # the column index: the chords' slots
+                q0 = colstart[base + iq[0, r - w0, b]]
+                q3 = colstart[base + iq[3, r - w0, b] + 1]
+                a1 = colstart[base + iq[1, r - w0, b] + 1]
+                a2 = colstart[base + iq[2, r - w0, b]]
+                flags = iq[4, r - w0, b]
+                met = (flags & 1) != 0
+                take = ((flags & 2) != 0) & (a1 < a2) & met
+                iq[0, r - w0, b] = q0
+                iq[1, r - w0, b] = a1 if take else q0
+                iq[2, r - w0, b] = a2 if take else q0
+                iq[3, r - w0, b] = q3 if met else q0
+                iq[4, r - w0, b] = met
+        for b in range(nb):
+            px = fs[0, b]
+            py = fs[1, b]
+            ac = lanes[b, 0]
+            ax = lanes[b, 1]
+            ay = lanes[b, 2]
+            for r in range(max(w0, ist[0, b]), min(w1, ist[1, b] + 1)):
+                q0 = iq[0, r - w0, b]
+                q1 = iq[1, r - w0, b]
+                q2 = iq[2, r - w0, b]
+                q3 = iq[3, r - w0, b]
+                ist[3, b] += iq[4, r - w0, b]
+                if q2 > q1:       # inside the inner chord: taken whole
+                    ist[2, b] += q2 - q1
+                    fs[5, b] += cwx[q2 + r] - cwx[q1 + r]
+                    fs[6, b] += cwy[q2 + r] - cwy[q1 + r]
+                # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at
+                # a time without branches (slots past the segment's end are masked out)
+                ist[4, b] += q3 - q2 + q1 - q0
+                for side in range(2):
+                    qa = q0 if side == 0 else q2
+                    qb = q1 if side == 0 else q3
+                    for q in range(qa, qb, LANES):
+                        m = qb - q
+                        for l in range(LANES):
+                            qq = np.uint64(q + l)   # unsigned: no wraparound code
+                            dx = px - sx[qq]
+                            dy = py - sy[qq]
+                            # the pairwise predicate (delayed iff d^2 > eps^2); lanes past the end
+                            u = 0.0 if (dx * dx + dy * dy > eps2) | (l >= m) else 1.0
+                            ac[l] += u
+                            ax[l] += u * swx[qq]
+                            ay[l] += u * swy[qq]
+    for b in range(nb):
+        g = order[k0 + b]
+        i = recv_idx[g]
+        px = fs[0, b]
+        py = fs[1, b]
+        cband = 0.0   # exact: whole numbers far below 2^53
+        bx = 0.0
+        by = 0.0
+        for l in range(LANES):
+            cband += lanes[b, 0, l]
+            bx += lanes[b, 1, l]
+            by += lanes[b, 2, l]
+        cnt = ist[2, b]
+        wx = fs[5, b] + bx
+        wy = fs[6, b] + by
+        # the receiver's own slot is not a sender
+        dx = px - rd[i, 0]
+        dy = py - rd[i, 1]
+        own = not (dx * dx + dy * dy > eps2)
+        if own:
+            cnt -= 1
+            wx -= rn[i, 0] - rd[i, 0]
+            wy -= rn[i, 1] - rd[i, 1]
+        tx = (sumx - (rd[i, 0] - cx0)) + wx
+        ty = (sumy - (rd[i, 1] - cy0)) + wy
+        attr[g, 0] = (n - 1) * (px - cx0) - tx
+        attr[g, 1] = (n - 1) * (py - cy0) - ty
+        hsum[g] = (n - 1) - (cnt + int(cband))
+        if work.shape[0] == attr.shape[0]:  # asked for (else the (1, 3) stand-in): the work done
+            work[g, 0] = ist[3, b]
+            work[g, 1] = ist[4, b]
+            work[g, 2] = ist[2, b]          # taken whole
+
+
+@njit(cache=True)
+def _scratch():
+    return (np.empty((BLOCK, 3, LANES)), np.empty((7, BLOCK)), np.empty((5, _WINDOW, BLOCK), np.int64),
+            np.empty((5, BLOCK), np.int64))
 
 
 @njit(cache=True)
@@ -312,12 +367,14 @@ def _order(r_recv, x0, y0, ihs, ihc, ncols, nrows):
 
 @njit(cache=True)
 def _query_serial(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work):
-    lanes = np.empty((3, LANES))
-    for k in range(r_recv.shape[0]):
-        _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes)
+    scratch = _scratch()
+    g = r_recv.shape[0]
+    for k in range(0, g, BLOCK):
+        _block(k, min(g, k + BLOCK), order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum,
+               work, scratch)
 
 
-#: Receivers per parallel task (each task has its own lane buffers).
+#: Receivers per parallel task (each task has its own scratch space).
 _CHUNK = 64
 
 
@@ -326,9 +383,10 @@ def _query_parallel(order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work
     # the same per-receiver arithmetic as _query_serial: bit-equal whatever the threads
     g = r_recv.shape[0]
     for c in prange((g + _CHUNK - 1) // _CHUNK):
-        lanes = np.empty((3, LANES))
-        for k in range(c * _CHUNK, min(g, (c + 1) * _CHUNK)):
-            _one(order[k], r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work, lanes)
+        scratch = _scratch()
+        for k in range(c * _CHUNK, min(g, (c + 1) * _CHUNK), BLOCK):
+            _block(k, min(g, k + BLOCK), order, r_recv, recv_idx, rd, rn, eps, grid, attr,
+                   hsum, work, scratch)
 
 
 def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarray,
