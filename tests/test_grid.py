@@ -14,6 +14,7 @@ import pytest
 
 from swarmdelay import SwarmParams, Simulator
 from swarmdelay.errors import ParameterError
+from swarmdelay import grid as grid_module
 from swarmdelay.grid import grid_coupling_sums
 from swarmdelay.kernels import coupling_sums
 from swarmdelay.params import from_ros_values, to_ros_values
@@ -318,3 +319,31 @@ def test_work_counts_cover_the_disc():
         assert (work[:, 2] + work[:, 1] >= undelayed + self_in).all()
         assert (work[:, 0] >= 1).all()
     assert work[:, 2].sum() > 0  # eps = 0.5, above the strip height: chords taken whole
+
+
+def test_blocks_windows_and_lanes():
+    """The query runs receivers in blocks of ``BLOCK`` consecutive ones (in cell order),
+    their chords in passes of ``_WINDOW`` strips, the band ``LANES`` slots at a time.
+    Blocks mixing receivers inside and far outside the swarm, discs meeting far more than
+    ``_WINDOW`` strips, band segments longer than ``LANES``: the decisions stay the
+    pairwise kernel's, and any group of receivers (sizes that are no multiple of BLOCK)
+    gets the bits it gets inside the whole set."""
+    rng = np.random.default_rng(31)
+    rn, rd = _states("random", 1200, rng)
+    idx = np.arange(1200, dtype=np.int64)
+    recv = rn + rng.choice([0.0, 0.0, 25.0, -1.5], (1200, 1))
+    for eps, strip_points in ((0.25, 4.0), (1.0, 0.2), (0.5, 0.05)):
+        _check(rn, rd, recv, idx, eps, strip_points=strip_points)
+        work = np.empty((1200, 3), np.int64)
+        whole = grid_coupling_sums(recv, idx, rn, rd, eps, strip_points=strip_points, work=work)
+        if strip_points < 1.0:
+            assert work[:, 0].max() > 2 * grid_module._WINDOW   # several passes of the chords
+        assert work[:, 1].max() > 4 * grid_module.LANES          # many groups of band slots
+        start = 0
+        for size in (1, 15, 17, 33, 100, 1034):
+            part = grid_coupling_sums(recv[start:start + size], idx[start:start + size], rn, rd, eps,
+                                      strip_points=strip_points)
+            assert np.array_equal(part[0], whole[0][start:start + size])
+            assert np.array_equal(part[2], whole[2][start:start + size])
+            start += size
+        assert start == 1200
