@@ -17,8 +17,13 @@ prefix sums of the weights r(t) - r(t - tau) along it, and a column index (colum
 each strip the disc meets, four column look-ups give the slots surely outside the outer
 chord (skipped), surely inside the inner chord (taken whole from the prefix sums) and the
 thin band between them, tested pair by pair, without branches, with the pairwise
-kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed). No search is needed:
-a column is a monotone function of x (the same expression bins the points and locates
+kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 16 slots at
+a time in 16 independent lanes (a loop the compiler vectorises without reordering any
+sum; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
+consecutive ones in cell order: the chords of the whole block are computed strip by strip
+in one branch-free loop over its receivers (vectorised: square roots, column numbers),
+then looked up in the column index, then each receiver sums its own strips.
+No search is needed: a column is a monotone function of x (the same expression bins the points and locates
 the chords), so a slot in a lower column lies left of the chord's end and one in a higher
 column right of it. The margins (``1e-9 (hs + hc + eps + max |coordinate|)``, far above
 rounding) make the decision for every pair identical to the pairwise kernel's: ties at
@@ -30,11 +35,16 @@ cancellation).
 Guarantee (tested): ``hsum`` equal; ``|A_grid - A_pairwise| <= 1e-12 (N - 1) L`` with
 L the largest distance of any position (receiver, now, delayed) from the reference
 point — i.e. relative 1e-12 to the scale of the sum. The rows are independent and each is
-computed in a fixed order, so results do not depend on the thread count or on how the
-receivers are batched (the ROS network gets the same bits as the simulator).
+computed in an order fixed by the source, the receiver and the grid alone: the whole
+chords' prefix differences in strip order; the band's slot q0 + 16 m + l of a segment
+added to lane l, in slot order; the 16 lanes added in lane order; then whole + band. The
+block a receiver shares changes only where its chords are computed, not their values,
+so results do not depend on the thread count or on how the receivers are batched (the
+ROS network gets the same bits as the simulator).
 
 Cost per call: O(N log N) to bin plus, per receiver, about 2 eps / hs strips (four
-column look-ups and two square roots each) and the points of the cut band, about
+column look-ups and two square roots each, and a group of 16 lanes at least for each
+non-empty side of the band) and the points of the cut band, about
 4 eps hs rho for density rho (plus about one column per chord end); with hs ~ 1/sqrt(rho)
 both grow as eps sqrt(rho). Worst case (tight clusters the circle cuts through) O(N^2).
 
@@ -62,6 +72,10 @@ CELL_POINTS = 0.5
 _SLACK = 1e-9
 #: Slots of the band tested together (independent sums, combined in a fixed order).
 LANES = 16
+#: Receivers (consecutive in cell order) whose chords are computed together.
+BLOCK = 16
+#: Strips per pass of a block's chords (bounds the scratch space).
+_WINDOW = 32
 #: Fewest receivers for which the rows are computed on several threads.
 PARALLEL_MIN_RECEIVERS = 2000
 _NO_WORK = np.zeros((1, 3), np.int64)   # the work counts, not asked for
@@ -213,12 +227,6 @@ def _chords(r, px, py, s, et, ei, x0, y0, hs, ihc, ncols):
     inner = (ei > dymax) & (wi > 0.0)
     return (_index(px - wt, x0, ihc, ncols), _index(px + wt, x0, ihc, ncols),
             _index(px - wi, x0, ihc, ncols), _index(px + wi, x0, ihc, ncols), inner, met)
-
-
-#: Receivers (consecutive in cell order) whose strip geometry is computed together.
-BLOCK = 16
-#: Strips per pass of a block's geometry (bounds the scratch space).
-_WINDOW = 32
 
 
 @njit(cache=True, inline="always")
