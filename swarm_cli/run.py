@@ -259,6 +259,7 @@ def _write_params_only(path, params, settings, layout, opts) -> int:
     lines = [f"# ROS params of this run written to {path} (run id {settings.run_id}).",
              "# On every host: the same ROS_DOMAIN_ID, and discovery that reaches the others, e.g.",
              "#   export ROS_DOMAIN_ID=42 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS='10.0.0.1;10.0.0.2'",
+             *_transport_lines(path, params, settings, opts),
              "# then start, in any order (the network waits for everyone):",
              f"{py} swarm_monitor --out run.mcap --summary summary.json --ros-args --params-file {path}",
              f"{py} swarm_network --ros-args --params-file {path}"]
@@ -266,3 +267,18 @@ def _write_params_only(path, params, settings, layout, opts) -> int:
         lines.append(f"{py} swarm_agents --groups {','.join(map(str, groups))} --ros-args --params-file {path}")
     print("\n".join(lines))
     return 0
+
+
+def _transport_lines(path, params, settings, opts) -> list[str]:
+    """The transport setting of a hand-started run, as ``swarm run`` gives its children:
+    the --transport asked for, or a Fast DDS profile with a shared-memory segment for the
+    monitor's window, written beside the params file (without it a run of N >= 1,000 may
+    stall on the default 512 KiB segment)."""
+    if opts["transport"]:
+        return [f"export FASTDDS_BUILTIN_TRANSPORTS={opts['transport']}"]
+    from pathlib import Path
+
+    from swarm_ros.shm import fastdds_profile, segment_size
+    profile = Path(path).with_suffix(".fastdds.xml")
+    profile.write_text(fastdds_profile(segment_size(params.n_agents, settings.monitor_window)))
+    return [f"export FASTRTPS_DEFAULT_PROFILES_FILE={profile.resolve()}"]
