@@ -60,6 +60,11 @@ class MonitorNode(Node):
                  transient: float | None = None, progress=None, keep_states: bool = True,
                  **node_options):
         super().__init__("swarm_monitor", **node_options)
+        # load the compiled clustering now (numba reads, or on a fresh install builds, it at
+        # the first call), not in the first live status: that would hold the monitor up for
+        # seconds and, through its acknowledgements, the lockstep
+        from swarmdelay.analysis.metrics import cluster_labels
+        cluster_labels(np.zeros((2, 2)))
         self.params = params
         self.live_feed = None  # a swarm_monitor.live.LiveFeed to watch the run (--live)
         self.run_id = run_id
