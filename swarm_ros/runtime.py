@@ -67,10 +67,14 @@ def spin(executor, done: Callable[[], bool], tick: Callable[[], None] | None = N
 
 
 def install_sigterm_as_interrupt() -> None:
-    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so ``finally`` blocks run."""
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so ``finally`` blocks run; and SIGINT
+    does so too even when the process started with it ignored (a run started with ``&``
+    from a script, or under nohup, hands its children SIGINT ignored, while the launcher
+    stops them by SIGINT: they would be killed after the grace period, the bag unfinished)."""
     def handler(signum, frame):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],

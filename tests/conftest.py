@@ -1,12 +1,18 @@
 """Shared fixtures. ROS tests get a leased, exclusive ROS_DOMAIN_ID and localhost discovery."""
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# The tests that stop a run with Ctrl-C send SIGINT to the processes they start. A suite
+# started in the background of a script inherits SIGINT ignored, and an ignored signal
+# stays ignored across exec: take the default back, so those runs see Ctrl-C as a user's.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture

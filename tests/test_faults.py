@@ -26,11 +26,12 @@ def _cmdline(pid: int) -> bytes:
 class Run:
     """A ``swarm run`` in the background, its children and its bag."""
 
-    def __init__(self, swarm_cmd, tmp_path, *args):
+    def __init__(self, swarm_cmd, tmp_path, *args, preexec_fn=None):
         self.bag = tmp_path / "run.mcap"
         self.started = time.time()
         self.proc = subprocess.Popen([*swarm_cmd, "run", "--out", str(self.bag), "--json", *args],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     preexec_fn=preexec_fn)
 
     def wait_recording(self, n_children=3):
         wait_for(lambda: len(children_of(self.proc.pid)) >= n_children, 60, "the run's children")
@@ -105,6 +106,30 @@ def test_sigterm_stops_children_finalizes_bag_and_says_interrupted(swarm_cmd, tm
     run.proc.send_signal(signal.SIGTERM)
     code, out, err = run.finish()
     assert code == 143 and out["interrupted"] is True, err
+    run.assert_no_children_left()
+    from mcap.reader import make_reader
+    with open(run.bag, "rb") as f:
+        assert make_reader(f).get_summary() is not None
+
+
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def test_sigterm_finalizes_the_bag_when_started_with_sigint_ignored(swarm_cmd, tmp_path):
+    """A run started in the background of a script (or under nohup) inherits SIGINT
+    ignored, and so do its children; the launcher stops them by SIGINT, so they must take
+    it anyway, or they are killed after the grace period and the bag is left unfinished."""
+    run = Run(swarm_cmd, tmp_path, "--n-agents", "10", "--t-end", "100000", preexec_fn=_ignore_sigint)
+    run.wait_recording()
+    for c in run.children:   # they inherited SIGINT ignored; each must have taken it back
+        ignored = int(next(line.split()[1] for line in Path(f"/proc/{c}/status").read_text().splitlines()
+                           if line.startswith("SigIgn:")), 16)
+        assert ignored & (1 << (signal.SIGINT - 1)) == 0, "a child still ignores SIGINT"
+    run.proc.send_signal(signal.SIGTERM)
+    code, out, err = run.finish()
+    assert code == 143 and out["interrupted"] is True, err
+    assert out["killed"] == [], err
     run.assert_no_children_left()
     from mcap.reader import make_reader
     with open(run.bag, "rb") as f:
