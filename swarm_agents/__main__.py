@@ -11,7 +11,8 @@ import time
 
 from swarm_ros.process import ParentWatch, read_configuration
 from swarm_ros.qos import LOCKSTEP
-from swarm_ros.runtime import EXIT_TIMEOUT, Stop, drain, lean_node_options, make_executor, run_process, spin
+from swarm_ros.runtime import (EXIT_TIMEOUT, Stop, drain, lean_node_options, make_executor, run_process,
+                               spin, teardown)
 
 from swarm_ros import protocol as wire
 
@@ -59,6 +60,19 @@ class SharedTables:
                 node.take_tables(hp, tables)
 
 
+#: Seconds without a delivery, the network's writers gone, after which the agents take
+#: it that the network ended and its STOP will not come (a sample still queued for us is
+#: taken within one spin, well inside this).
+NETWORK_LEFT_AFTER = 1.0
+
+
+def network_left(nodes, quiet_for: float) -> bool:
+    """The network's delivery writers have left (unmatched: its participant is gone) and
+    nothing has arrived for ``NETWORK_LEFT_AFTER`` s."""
+    return (quiet_for > NETWORK_LEFT_AFTER and all(n.started for n in nodes)
+            and all(n.sub.get_publisher_count() == 0 for n in nodes))
+
+
 def body(args: argparse.Namespace, ctx) -> int:
     params, settings, layout, init = read_configuration(ctx, "swarm_agents")
     groups = [int(g) for g in args.groups.split(",") if g.strip()]
@@ -91,6 +105,13 @@ def body(args: argparse.Namespace, ctx) -> int:
         steps = sum(n.step * 16 + n.stage for n in nodes)
         if steps != last_step[0]:
             last_step[:] = [steps, time.monotonic()]
+        elif network_left(nodes, time.monotonic() - last_step[1]):
+            step = min(n.step for n in nodes)
+            if step == params.n_steps:  # only its STOP is missing: the run is complete
+                print(f"swarm_agents: groups {groups}: the network ended after the last step without "
+                      "its STOP reaching us: stopping", file=sys.stderr, flush=True)
+                raise Stop(0)
+            raise Stop(EXIT_TIMEOUT, f"the network left at step {step} without a STOP: stopping groups {groups}")
         elif time.monotonic() - last_step[1] > silence:
             raise Stop(EXIT_TIMEOUT, f"no delivery for {silence:.0f} s (network gone?): stopping "
                        f"groups {groups} at step {min(n.step for n in nodes)}")
@@ -100,9 +121,7 @@ def body(args: argparse.Namespace, ctx) -> int:
         # let the last UP messages drain before the context goes
         drain([n.pub for n in nodes], 1.0)
     finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
+        teardown(executor, nodes, max(n.exit_code for n in nodes))
     rejected = sum(n.rejected for n in nodes)
     if rejected:
         print(f"swarm_agents: groups {groups} rejected {rejected} malformed message(s)", file=sys.stderr)

@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         return _write_params_only(args.write_params, params, settings, layout, opts)
     core_prefix, agent_prefixes = _netns_prefixes(opts)
 
-    from swarm_ros.launcher import Launcher, child_env, describe_params
+    from swarm_ros.launcher import Launcher, child_env, describe_params, shell_code
     from swarm_ros.rosparams import write_params_file
     from swarm_ros.domains import lease_domain
 
@@ -202,9 +202,11 @@ def run(args: argparse.Namespace) -> int:
         # under lost_agent_policy=drop the lost agent processes' own exit codes are expected
         lost = {f"agents{i}" for i, groups in enumerate(layout.processes()) if set(groups) <= dropped}
         bad = [c for name, c in outcome.codes.items() if c not in (0, None) and name not in lost]
-        code = bad[0] if bad else 0
+        code = shell_code(bad[0]) if bad else 0
     result = {"command": "run", "success": code == 0, "exit_code": code,
-              "interrupted": outcome.interrupted, **summary, "params": params.to_dict(),
+              **summary, "params": params.to_dict(),
+              # the run's, not the monitor's (which may have ended on the network's STOP first)
+              "interrupted": outcome.interrupted or bool(summary.get("interrupted")),
               "kernel": kernel, "delivery": settings.delivery, "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
               "shm_files_removed": len(shm_removed), "startup_error": outcome.startup_failed or None,
@@ -223,6 +225,9 @@ def run(args: argparse.Namespace) -> int:
                   f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
     if outcome.startup_failed:
         print(f"swarm run: {outcome.startup_failed}", file=sys.stderr)
+    if outcome.lingered:
+        print(f"swarm run: {', '.join(outcome.lingered)} had not exited {outcome.drain_timeout:.0f} s "
+              "after the network ended: killed", file=sys.stderr)
     if code != 0:
         what = "interrupted" if outcome.interrupted else f"failed (exit {code})"
         print(f"swarm run: {what} after {summary.get('steps_done', 0)} of {params.n_steps} steps"

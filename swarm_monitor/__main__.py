@@ -9,7 +9,7 @@ from pathlib import Path
 
 from swarm_ros.process import ParentWatch, read_configuration
 from swarm_ros.qos import LOCKSTEP, LOCKSTEP_IN, PUBLISHED
-from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
+from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin, teardown
 
 from .node import MonitorNode
 
@@ -37,7 +37,10 @@ def body(args: argparse.Namespace, ctx) -> int:
     watch = ParentWatch() if args.source == "network" else None
     interrupted = False
     try:
-        spin(executor, lambda: node.finished, watch.check if watch else None, tick_period=0.2)
+        def tick() -> None:
+            watch.check()
+            node.check_network_left()
+        spin(executor, lambda: node.finished, tick if watch else None, tick_period=0.2)
     except BaseException:
         interrupted = True
         raise
@@ -48,8 +51,7 @@ def body(args: argparse.Namespace, ctx) -> int:
         if node.live_feed is not None:
             node.live_feed.stop()
         _write_outputs(args, node, params, layout, settings, interrupted)
-        executor.remove_node(node)
-        node.destroy_node()
+        teardown(executor, [node], node.exit_code)
     return node.exit_code
 
 

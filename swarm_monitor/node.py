@@ -16,6 +16,7 @@ in the bag are the message stamps (simulated time).
 """
 from __future__ import annotations
 
+import time
 
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -24,6 +25,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import UInt8MultiArray
 
 from swarm_ros import protocol as wire
+from swarm_ros.runtime import EXIT_TIMEOUT
 from swarmdelay.params import SwarmParams
 
 from swarmdelay.recording import messages as msgs
@@ -87,6 +89,7 @@ class MonitorNode(Node):
         # per step under a network model: delayed fraction, mean delay, loss rate
         self.network_series = np.full((params.n_steps, 3), np.nan) if self.with_network else None
         self._netstats: tuple[int, tuple] | None = None  # (step, values) awaiting its STATE
+        self._seen = (-1, 0.0)  # (states taken, when that count was first seen)
         out = {}
         if source == "network":
             self.state_sub = self.create_subscription(UInt8MultiArray, STATE_TOPIC, self._on_state,
@@ -121,6 +124,26 @@ class MonitorNode(Node):
         if self.source == "network":
             return self.state_sub.get_publisher_count() >= 1 and self.ack_pub.get_subscription_count() >= 1
         return True
+
+    def check_network_left(self, quiet_after: float = 1.0) -> None:
+        """Network source, called periodically: when the network's state writer has left
+        (its participant is gone) and no state came for ``quiet_after`` s since, its STOP
+        will not come: finish on what arrived (exit 0 if every step did, else 3), so the
+        bag is finished instead of the monitor being killed at the launcher's drain."""
+        now = time.monotonic()
+        if self.finished or self.source != "network":
+            return
+        if self.live.steps_done != self._seen[0]:
+            self._seen = (self.live.steps_done, now)
+            return
+        if (self.live.steps_done == 0 or now - self._seen[1] <= quiet_after
+                or self.state_sub.get_publisher_count() > 0):
+            return
+        complete = self.live.steps_done == self.params.n_steps + 1
+        self.get_logger().warning(
+            f"the network left after step {self.live.steps_done - 1} without a STOP: finishing "
+            + ("(every step is in)" if complete else "with what arrived"))
+        self._finish(0 if complete else EXIT_TIMEOUT)
 
     def _ack(self, step: int) -> None:
         self.ack_pub.publish(wire.wrap_cdr(wire.encode_control(self.run_id, wire.ACK, step)))

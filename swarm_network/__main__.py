@@ -6,7 +6,8 @@ import sys
 
 from swarm_ros.process import ParentWatch, read_configuration
 from swarm_ros.qos import CLOCK, LOCKSTEP, monitor_stream
-from swarm_ros.runtime import drain, lean_node_options, make_executor, run_process, spin
+from swarm_ros.runtime import (EXIT_INTERRUPTED, drain, lean_node_options, make_executor, run_process, spin,
+                               teardown)
 from swarmdelay.progress import Progress
 
 from .node import NetworkNode
@@ -35,20 +36,23 @@ def body(args: argparse.Namespace, ctx) -> int:
     try:
         spin(executor, lambda: node.finished, tick, tick_period=0.1)
         drain([*node.down_pubs, node.tables_pub, node.state_pub], 2.0)
+        if node.rejected:
+            print("swarm_network: rejected messages: " + ", ".join(f"{k} {v}" for k, v in node.rejected.items()),
+                  file=sys.stderr)
+        if args.stats:  # before the teardown, which is bounded (runtime.teardown)
+            import json
+            from pathlib import Path
+            tmp = Path(args.stats + ".part")
+            tmp.write_text(json.dumps(node.stats()))
+            tmp.replace(args.stats)
+        if node.error:
+            print(f"swarm_network: error: {node.error}", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:  # Ctrl-C or the launcher's stop: tell the others it was that
+        node.finish(EXIT_INTERRUPTED, "interrupted")
+        drain([*node.down_pubs, node.state_pub], 0.5)
+        raise
     finally:
-        executor.remove_node(node)
-        node.destroy_node()
-    if node.rejected:
-        print("swarm_network: rejected messages: " + ", ".join(f"{k} {v}" for k, v in node.rejected.items()),
-              file=sys.stderr)
-    if args.stats:
-        import json
-        from pathlib import Path
-        tmp = Path(args.stats + ".part")
-        tmp.write_text(json.dumps(node.stats()))
-        tmp.replace(args.stats)
-    if node.error:
-        print(f"swarm_network: error: {node.error}", file=sys.stderr, flush=True)
+        teardown(executor, [node], node.exit_code)
     return node.exit_code
 
 

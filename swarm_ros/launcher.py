@@ -46,6 +46,9 @@ class RunOutcome:
     wall_time: float = 0.0
     signal_exit: int | None = None   # 143 when stopped by SIGTERM
     startup_failed: str = ""         # the launcher's own start-up timeout, when it fired
+    #: children still running ``drain_timeout`` s after the network ended, then killed
+    lingered: list[str] = field(default_factory=list)
+    drain_timeout: float = 0.0
 
     @property
     def exit_code(self) -> int:
@@ -56,9 +59,15 @@ class RunOutcome:
         if self.network_code is None:
             return 1
         if self.network_code != 0:
-            return self.network_code
+            return shell_code(self.network_code)
         bad = [c for c in self.codes.values() if c not in (0, None)]
-        return bad[0] if bad else 0
+        return shell_code(bad[0]) if bad else 0
+
+
+def shell_code(code: int) -> int:
+    """A child's code as a process exit code: killed by signal S (Popen's -S) is 128 + S,
+    as a shell reports it (exit(-9) would read as 247)."""
+    return 128 - code if code < 0 else code
 
 
 class Launcher:
@@ -149,7 +158,9 @@ class Launcher:
         except KeyboardInterrupt:
             return self.stop(interrupted=True)
         killed = self._kill_leftovers()
-        return self._outcome(killed=killed)
+        outcome = self._outcome(killed=killed)
+        outcome.lingered, outcome.drain_timeout = list(killed), drain_timeout
+        return outcome
 
     def stop(self, interrupted: bool = True, grace: float = 20.0) -> RunOutcome:
         """SIGINT to every child still running (agents and network first, the monitor

@@ -77,11 +77,49 @@ def install_sigterm_as_interrupt() -> None:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+#: Seconds a node process may take to destroy its nodes and its DDS participant once
+#: its work is done (outputs written) before it exits without them; well inside the
+#: launcher's 30 s drain, after which it would be killed as a hung process.
+TEARDOWN_TIMEOUT = 15.0
+_teardown = {"name": "node", "timer": None}
+
+
+def teardown(executor, nodes, code: int) -> None:
+    """Remove and destroy ``nodes``, bounded: from here until the process ends (the
+    context's shutdown in :func:`run_process` included) a timer ends the process with
+    ``code`` if DDS has not let go after ``TEARDOWN_TIMEOUT`` s (the work is done by then;
+    a participant's destruction was seen to hang past the launcher's drain)."""
+    import os
+    import threading
+    exc = sys.exc_info()[1]  # called from a ``finally``: the exception on its way out, if any
+    if isinstance(exc, Stop):
+        code = exc.code
+    elif isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
+        code = EXIT_INTERRUPTED
+    elif exc is not None:
+        code = EXIT_ERROR
+
+    def expire():
+        print(f"{_teardown['name']}: ROS teardown did not end within {TEARDOWN_TIMEOUT:g} s; "
+              "exiting without it", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(code)
+    if _teardown["timer"] is None:
+        timer = threading.Timer(TEARDOWN_TIMEOUT, expire)
+        timer.daemon = True
+        timer.start()
+        _teardown["timer"] = timer
+    for node in nodes:
+        executor.remove_node(node)
+        node.destroy_node()
+
+
 def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],
                 parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Shutdown idiom around a node process's main: parse, init, run, always clean up."""
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(own)
+    _teardown["name"] = name
     install_sigterm_as_interrupt()
     ctx = None
     code = EXIT_ERROR
@@ -104,6 +142,8 @@ def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],
     finally:
         if ctx is not None:
             rclpy.try_shutdown(context=ctx)
+        if _teardown["timer"] is not None:
+            _teardown["timer"].cancel()
     return code
 
 

@@ -83,7 +83,7 @@ def test_killed_agent_process_ends_run_with_lost_agents_named(swarm_cmd, tmp_pat
 
 
 def test_killed_monitor_leaves_a_readable_truncated_bag(swarm_cmd, tmp_path):
-    run = Run(swarm_cmd, tmp_path, "--n-agents", "10", "--t-end", "100000", "--step-timeout", "2")
+    run = Run(swarm_cmd, tmp_path, "--n-agents", "10", "--t-end", "100000", "--step-timeout", "6")
     run.wait_recording()
     first = run.bag.stat().st_size
     # a few more chunks on disk (the writer flushes a chunk every second or 256 KiB)
@@ -98,6 +98,66 @@ def test_killed_monitor_leaves_a_readable_truncated_bag(swarm_cmd, tmp_path):
     summary = json.loads(ana.stdout)
     assert summary["truncated"] is True and "not finished" in ana.stderr
     assert summary["metrics"]["window"][1] > 1.0
+
+
+def test_killed_network_lets_the_others_finish_the_bag_and_exit(swarm_cmd, tmp_path):
+    """The network dies without a STOP: its writers unmatch, and the agents and the
+    monitor end on that instead of waiting to be killed at the launcher's drain; the
+    monitor finishes the bag with every step that arrived."""
+    run = Run(swarm_cmd, tmp_path, "--n-agents", "10", "--t-end", "100000")
+    run.wait_recording()
+    os.kill(run.child("swarm_network"), signal.SIGKILL)
+    code, out, err = run.finish(timeout=300)
+    assert code == 128 + signal.SIGKILL and out["exit_code"] == code, err
+    assert out["killed"] == [], err
+    assert out["child_exit_codes"]["monitor"] == 3 and out["child_exit_codes"]["agents0"] == 3, err
+    assert "the network left at step" in err and "without a STOP" in err
+    run.assert_no_children_left()
+    from swarmdelay.recording.bagread import read_run
+    rec = read_run(run.bag)
+    assert not rec.truncated
+    steps = np.round(rec.trajectory.com_t / 0.01).astype(int)
+    assert steps[0] == 0 and steps[-1] > 100 and np.all(np.diff(steps) == 1)
+
+
+TEARDOWN_PROBE = r'''
+import argparse, sys, threading
+from swarm_ros import runtime
+from swarm_ros.runtime import Stop
+runtime.TEARDOWN_TIMEOUT = 0.5
+how = sys.argv[1]
+
+class Executor:
+    def remove_node(self, node):
+        pass
+
+class HangingNode:
+    def destroy_node(self):
+        threading.Event().wait()  # as a participant that never lets go
+
+def body(args, ctx):
+    try:
+        if how == "stop":
+            raise Stop(3, "lost agents")
+        if how == "interrupt":
+            raise KeyboardInterrupt
+        return 4
+    finally:
+        runtime.teardown(Executor(), [HangingNode()], 4)
+
+sys.exit(runtime.run_process("probe", body, argparse.ArgumentParser(), []))
+'''
+
+
+@pytest.mark.parametrize("how,code", [("ok", 4), ("stop", 3), ("interrupt", 130)])
+def test_a_hanging_teardown_ends_the_process_with_its_code(tmp_path, how, code):
+    """A node process whose DDS teardown never returns exits on its own with the code its
+    work ended with (the launcher would kill it at its drain, exit -9)."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(TEARDOWN_PROBE)
+    proc = subprocess.run([sys.executable, str(probe), how], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == code, proc.stderr
+    assert "probe: ROS teardown did not end within 0.5 s; exiting without it" in proc.stderr
 
 
 def test_sigterm_stops_children_finalizes_bag_and_says_interrupted(swarm_cmd, tmp_path):
