@@ -61,7 +61,7 @@ class Run:
 
 def test_killed_agent_process_ends_run_with_lost_agents_named(swarm_cmd, tmp_path):
     run = Run(swarm_cmd, tmp_path, "--n-agents", "12", "--agents-per-node", "4", "--t-end", "100000",
-              "--step-timeout", "2")
+              "--step-timeout", "10")  # long enough that a loaded machine's stall is not a loss
     run.wait_recording(5)
     os.kill(run.child("swarm_agents", "2"), signal.SIGKILL)
     # noticed by the step timeout (how fast is a benchmark's business, not a test's)
@@ -198,7 +198,7 @@ def test_sigterm_finalizes_the_bag_when_started_with_sigint_ignored(swarm_cmd, t
 
 def test_drop_policy_goes_on_without_the_lost_agents(swarm_cmd, tmp_path):
     run = Run(swarm_cmd, tmp_path, "--n-agents", "12", "--agents-per-node", "4", "--t-end", "60",
-              "--step-timeout", "1.5", "--lost-agent-policy", "drop")
+              "--step-timeout", "10", "--lost-agent-policy", "drop")
     run.wait_recording(5)
     os.kill(run.child("swarm_agents", "1"), signal.SIGKILL)
     code, out, err = run.finish(timeout=300)

@@ -101,7 +101,9 @@ def test_soak_100k_steps_with_flat_memory(swarm_cmd, tmp_path):
             sample = {name + suffix: _rss_kb(k, field) for k, name in kids.items()
                       for suffix, field in (("", "VmRSS"), (" anon", "RssAnon"), (" shmem", "RssShmem"))
                       if Path(f"/proc/{k}").exists()}
-            if sample and all(sample.values()):
+            # only while every process lives: the network ends first, and the others
+            # may take a while after it (the monitor finishes the bag)
+            if len(sample) == 3 * len(kids) and all(sample.values()):
                 series.append((time.monotonic() - t0, sample))
             time.sleep(2)
         out, err = proc.communicate(timeout=60)
