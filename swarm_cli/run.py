@@ -16,7 +16,7 @@ OPTIONS = {
     "record_every": 10, "delivery": None, "step_timeout": 10.0, "startup_timeout": 60.0,
     "lost_agent_policy": "abort", "transient": None, "domain_id": None,
     "discovery_range": "LOCALHOST", "static_peers": None, "monitor_window": 200,
-    "core_netns": None, "agent_netns": None, "transport": None,
+    "core_netns": None, "agent_netns": None, "transport": None, "agents_in_network": False,
 }
 
 
@@ -39,6 +39,10 @@ def register(sub) -> None:
     g.add_argument("--nodes-per-process", dest="nodes_per_process", type=int, default=None, metavar="P",
                    help="agent nodes per agent process (default 1, or as many as keep the agent "
                         "processes at 16; more than 100 processes are refused)")
+    g.add_argument("--agents-in-network", dest="agents_in_network", action="store_true", default=None,
+                   help="run every agent node inside the network's process (ROS 2 composition: "
+                        "one executor, intra-process DDS delivery; the fastest lockstep, same "
+                        "numbers), not in agent processes")
     g.add_argument("--record-every", dest="record_every", type=int, default=None, metavar="K",
                    help="record the whole swarm every K steps (default 10, like --save-every)")
     g.add_argument("--delivery", choices=("branches", "positions", "sums"), default=None,
@@ -113,6 +117,11 @@ def run(args: argparse.Namespace) -> int:
         layout = Layout(params.n_agents, settings.agents_per_node, settings.nodes_per_process)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    if not isinstance(opts["agents_in_network"], bool):
+        raise ConfigError(f"invalid agents_in_network={opts['agents_in_network']!r}: must be true or false")
+    if opts["agents_in_network"] and opts["agent_netns"]:
+        raise ConfigError("--agents-in-network puts every agent node in the network's process: "
+                          "there are no agent processes for --agent-netns")
     from swarm_monitor.live import live_from_args
     live_address = live_from_args(args, params)  # before any child process starts
     if opts["out"]:
@@ -131,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     if args.write_params:
         return _write_params_only(args.write_params, params, settings, layout, opts)
     core_prefix, agent_prefixes = _netns_prefixes(opts)
+    layout_text = layout.describe_in_network() if opts["agents_in_network"] else layout.describe()
 
     from swarm_ros.launcher import Launcher, child_env, describe_params, shell_code
     from swarm_ros.rosparams import write_params_file
@@ -161,13 +171,13 @@ def run(args: argparse.Namespace) -> int:
             profile = workdir / "fastdds.xml"
             profile.write_text(fastdds_profile(segment_size(params.n_agents, settings.monitor_window)))
             env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
-        common.log(f"run: {describe_params(params)}; {layout.describe()}; "
+        common.log(f"run: {describe_params(params)}; {layout_text}; "
                    f"ROS_DOMAIN_ID={lease.domain_id} ({opts['discovery_range']})", args.quiet)
         stats_file = workdir / "network.json"
         launcher = Launcher(params_file, layout, env, monitor_args, quiet=args.quiet,
                             network_args=["--stats", str(stats_file), "--started", str(workdir / "started")],
                             core_prefix=core_prefix,
-                            agent_prefixes=agent_prefixes)
+                            agent_prefixes=agent_prefixes, agents_in_network=opts["agents_in_network"])
         import signal
         got = {}
 
@@ -207,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
               **summary, "params": params.to_dict(),
               # the run's, not the monitor's (which may have ended on the network's STOP first)
               "interrupted": outcome.interrupted or bool(summary.get("interrupted")),
-              "kernel": kernel, "delivery": settings.delivery, "layout": layout.describe(), "wall_time_s": outcome.wall_time, "network": network,
+              "kernel": kernel, "delivery": settings.delivery, "layout": layout_text, "wall_time_s": outcome.wall_time, "network": network,
               "child_exit_codes": outcome.codes, "killed": outcome.killed,
               "shm_files_removed": len(shm_removed), "startup_error": outcome.startup_failed or None,
               "out": opts["out"], "trajectory": opts["trajectory"], "domain_id": lease.domain_id}
@@ -219,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
     elif summary.get("state"):
         from .simulate import human_summary
         print(human_summary(result))
-        print(f"  layout    {layout.describe()}")
+        print(f"  layout    {layout_text}")
         if network.get("time_units_per_s"):
             print(f"  speed     {network['time_units_per_s']:.2f} time units per wall second "
                   f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
@@ -267,8 +277,9 @@ def _write_params_only(path, params, settings, layout, opts) -> int:
              *_transport_lines(path, params, settings, opts),
              "# then start, in any order (the network waits for everyone):",
              f"{py} swarm_monitor --out run.mcap --summary summary.json --ros-args --params-file {path}",
-             f"{py} swarm_network --ros-args --params-file {path}"]
-    for groups in layout.processes():
+             f"{py} swarm_network" + (" --agents all" if opts["agents_in_network"] else "")
+             + f" --ros-args --params-file {path}"]
+    for groups in [] if opts["agents_in_network"] else layout.processes():
         lines.append(f"{py} swarm_agents --groups {','.join(map(str, groups))} --ros-args --params-file {path}")
     print("\n".join(lines))
     return 0

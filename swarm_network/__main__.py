@@ -20,12 +20,21 @@ def body(args: argparse.Namespace, ctx) -> int:
                        CLOCK, progress=progress, **lean_node_options(ctx))
     executor = make_executor(ctx)
     executor.add_node(node)
+    agents = []
+    if args.agents:  # composed: the agent nodes in this process, on this executor
+        from swarm_agents.host import add_agent_nodes, parse_groups
+        hosted = parse_groups(args.agents, layout)
+        agents = add_agent_nodes(ctx, executor, params, settings, layout, init, hosted)
+        if node.tables_readers:  # the broadcast's readers: one here, one per agent process left
+            node.tables_readers = 1 + sum(not set(p) <= set(hosted) for p in layout.processes())
     watch = ParentWatch()
 
     marked = []
 
     def tick() -> None:
         watch.check()
+        for agent in agents:
+            agent.try_start()
         node.try_advance()      # start-up needs polling: matching raises no callback
         node.check_timeouts()
         if args.started and node.started and not marked:  # tells the launcher we are stepping
@@ -52,7 +61,7 @@ def body(args: argparse.Namespace, ctx) -> int:
         drain([*node.down_pubs, node.state_pub], 0.5)
         raise
     finally:
-        teardown(executor, [node], node.exit_code)
+        teardown(executor, [node, *agents], node.exit_code)
     return node.exit_code
 
 
@@ -61,6 +70,9 @@ def main(argv=None) -> int:
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--stats", default=None, help="write the run's network statistics (JSON) here")
     parser.add_argument("--started", default=None, help="create this file when stepping starts")
+    parser.add_argument("--agents", default=None, metavar="GROUPS",
+                        help="also run these agent groups' nodes in this process ('all', or "
+                             "comma-separated ids): one executor, intra-process DDS delivery")
     return run_process("swarm_network", body, parser, argv)
 
 

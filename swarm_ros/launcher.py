@@ -83,7 +83,8 @@ class Launcher:
 
     def __init__(self, params_file: Path, layout: Layout, env: dict, monitor_args: list[str],
                  quiet: bool = False, stdout=None, network_args: list[str] | None = None,
-                 core_prefix: list[str] | None = None, agent_prefixes: list[list[str]] | None = None):
+                 core_prefix: list[str] | None = None, agent_prefixes: list[list[str]] | None = None,
+                 agents_in_network: bool = False):
         self.params_file = Path(params_file)
         self.layout = layout
         self.env = env
@@ -94,6 +95,8 @@ class Launcher:
         self.core_prefix = list(core_prefix or [])
         self.agent_prefixes = [list(p) for p in (agent_prefixes or [[]])]
         self.quiet = quiet
+        # composed: every agent node in the network's process (no agent processes)
+        self.agents_in_network = agents_in_network
         self.stdout = stdout if stdout is not None else sys.stderr
         self.children: list[Child] = []
         self.started = 0.0
@@ -112,7 +115,10 @@ class Launcher:
         self.started = time.monotonic()
         self._spawn("monitor", "monitor", "swarm_monitor", self.monitor_args, self.core_prefix)
         self._spawn("network", "network", "swarm_network",
-                    (["--quiet"] if self.quiet else []) + self.network_args, self.core_prefix)
+                    (["--quiet"] if self.quiet else []) + self.network_args
+                    + (["--agents", "all"] if self.agents_in_network else []), self.core_prefix)
+        if self.agents_in_network:
+            return
         for i, groups in enumerate(self.layout.processes()):
             self._spawn(f"agents{i}", "agents", "swarm_agents", ["--groups", ",".join(map(str, groups))],
                         self.agent_prefixes[i % len(self.agent_prefixes)])

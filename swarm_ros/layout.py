@@ -65,6 +65,11 @@ class Layout:
         return (f"{self.n_groups} agent node(s) ({per}), {self.nodes_per_process} node(s) per "
                 f"process, {len(self.processes())} agent process(es)")
 
+    def describe_in_network(self) -> str:
+        """The layout composed into the network's process (``swarm run --agents-in-network``)."""
+        per = "one node per agent" if self.agents_per_node == 1 else f"{self.agents_per_node} agents per node"
+        return f"{self.n_groups} agent node(s) ({per}), all in the network's process"
+
     def agents_of_groups(self, groups) -> str:
         """"agents 3-5, 9" style description of the agents of some groups."""
         parts = []

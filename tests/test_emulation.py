@@ -52,6 +52,28 @@ def test_per_agent_nodes_equal_simulator(swarm_cmd, tmp_path):
     assert rt["positions"].shape == (301, 6, 2)
 
 
+@pytest.mark.parametrize("layout,delivery", [
+    (("--agents-per-node", "50"), "branches"),   # 3 batched nodes
+    (("--per-agent",), "sums"),                  # 12 nodes, the broadcast tables unneeded
+    (("--per-agent",), "positions"),             # 12 nodes sharing the broadcast tables
+])
+def test_agents_in_the_networks_process_equal_simulator(swarm_cmd, tmp_path, layout, delivery):
+    """Composed (--agents-in-network): the agent nodes run on the network's executor, the
+    messages go through intra-process DDS delivery, and the numbers are the same."""
+    n = "150" if "--agents-per-node" in layout else "12"
+    rs, rt, ss, st = _both(swarm_cmd, tmp_path, "--n-agents", n, "--t-end", "3", "--eps", "0.25",
+                           "--seed", "3", run_args=(*layout, "--agents-in-network", "--delivery", delivery))
+    assert rs["success"] and rs["layout"].endswith("all in the network's process")
+    assert set(rs["child_exit_codes"]) == {"monitor", "network"}  # no agent process was started
+    _assert_same_trajectory(rt, st)
+
+
+def test_agents_in_network_refuses_agent_namespaces(swarm_cmd):
+    proc = _run(swarm_cmd, "run", "--agents-in-network", "--agent-netns", "ns1", check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "--agent-netns" in proc.stderr
+
+
 def test_batched_paper_swarm_equals_simulator_2000_steps(swarm_cmd, tmp_path):
     rs, rt, ss, st = _both(swarm_cmd, tmp_path, "--t-end", "20", "--eps", "0.25",
                            run_args=("--agents-per-node", "75"))
