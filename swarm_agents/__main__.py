@@ -15,17 +15,20 @@ from swarm_ros.runtime import EXIT_TIMEOUT, Stop, drain, make_executor, run_proc
 from .host import add_agent_nodes, parse_groups
 
 
-#: Seconds without a delivery, the network's writers gone, after which the agents take
+#: Seconds without a delivery, the network's endpoints gone, after which the agents take
 #: it that the network ended and its STOP will not come (a sample still queued for us is
 #: taken within one spin, well inside this).
-NETWORK_LEFT_AFTER = 1.0
+NETWORK_LEFT_AFTER = 2.0
 
 
 def network_left(nodes, quiet_for: float) -> bool:
-    """The network's delivery writers have left (unmatched: its participant is gone) and
-    nothing has arrived for ``NETWORK_LEFT_AFTER`` s."""
-    return (quiet_for > NETWORK_LEFT_AFTER and all(n.started for n in nodes)
-            and all(n.sub.get_publisher_count() == 0 for n in nodes))
+    """Since the first delivery, the network's endpoints have all left (its delivery
+    writers and its UP reader unmatched: its participant is gone) and nothing has arrived
+    for ``NETWORK_LEFT_AFTER`` s. (Before the first delivery the counts are not trusted:
+    during the discovery of a large layout a node's matched writer was seen to read 0.)"""
+    return (quiet_for > NETWORK_LEFT_AFTER and all(n.step > 0 or n.stage > 0 for n in nodes)
+            and all(n.sub.get_publisher_count() == 0 and n.pub.get_subscription_count() == 0
+                    for n in nodes))
 
 
 def body(args: argparse.Namespace, ctx) -> int:

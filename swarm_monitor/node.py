@@ -125,9 +125,10 @@ class MonitorNode(Node):
             return self.state_sub.get_publisher_count() >= 1 and self.ack_pub.get_subscription_count() >= 1
         return True
 
-    def check_network_left(self, quiet_after: float = 1.0) -> None:
-        """Network source, called periodically: when the network's state writer has left
-        (its participant is gone) and no state came for ``quiet_after`` s since, its STOP
+    def check_network_left(self, quiet_after: float = 2.0) -> None:
+        """Network source, called periodically: when the network's state writer and ACK
+        reader have left (its participant is gone) and no state came for ``quiet_after`` s
+        since, its STOP
         will not come: finish on what arrived (exit 0 if every step did, else 3), so the
         bag is finished instead of the monitor being killed at the launcher's drain."""
         now = time.monotonic()
@@ -137,7 +138,7 @@ class MonitorNode(Node):
             self._seen = (self.live.steps_done, now)
             return
         if (self.live.steps_done == 0 or now - self._seen[1] <= quiet_after
-                or self.state_sub.get_publisher_count() > 0):
+                or self.state_sub.get_publisher_count() > 0 or self.ack_pub.get_subscription_count() > 0):
             return
         complete = self.live.steps_done == self.params.n_steps + 1
         self.get_logger().warning(
@@ -150,10 +151,25 @@ class MonitorNode(Node):
 
     # ---- network source ---------------------------------------------------------------
     def _on_state(self, raw: bytes) -> None:
+        """One message of the network's state topic: a STATE, NETSTATS or STOP, or a BUNDLE
+        of them (the network sends several steps' states at once)."""
         if self.finished:
             return
         try:
             data = wire.unwrap_cdr(raw)
+            h = wire.decode_header(data, self.run_id)
+            parts = wire.decode_bundle(data, h) if h.kind == wire.BUNDLE else [data]
+        except wire.ProtocolError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected message: {exc}", throttle_duration_sec=5.0)
+            return
+        for part in parts:
+            if self.finished:
+                return
+            self._take_state(part)
+
+    def _take_state(self, data) -> None:
+        try:
             h = wire.decode_header(data, self.run_id)
             if h.kind == wire.STOP:
                 self._finish(h.stage)

@@ -42,6 +42,12 @@ def _bundle(run_id: int, step: int, stage: int, group: int, parts: list[bytes]) 
     return parts[0] if len(parts) == 1 else wire.encode_bundle(run_id, step, stage, group, parts)
 
 EXIT_LOST_AGENTS = 3
+#: The states for the monitor go out in BUNDLEs of up to this many bytes (~12 steps at
+#: N = 150; a state of more goes alone): one write to another process per bundle instead
+#: of one per step, which with the agents in this process (--agents-in-network) was a
+#: quarter of the lockstep's time. Flushed when full, at every watchdog tick, before
+#: waiting for the monitor's ACK and before STOP.
+MONITOR_BUNDLE_BYTES = 64 * 1024
 
 
 class NetworkNode(Node):
@@ -96,6 +102,8 @@ class NetworkNode(Node):
         self.stepping_time = 0.0
         self._wait_since = time.monotonic()
         self._progress = progress
+        self._for_monitor: list[bytes] = []   # messages to the monitor not yet sent
+        self._for_monitor_bytes = 0
         from swarm_ros.qos import LOCKSTEP_IN
         self.up_sub = self.create_subscription(UInt8MultiArray, UP_TOPIC, self._on_up,
                                                LOCKSTEP_IN, raw=True)
@@ -217,6 +225,7 @@ class NetworkNode(Node):
             self.get_logger().info(f"all {self.layout.n_groups} agent node(s) and the monitor "
                                    f"are up: starting {self.n_steps} steps")
         if self.stage == 0 and self.step - self.monitor_acked > self.settings.monitor_window:
+            self.flush_monitor()
             return  # the monitor is too far behind: wait for its ACK
         step, s0 = self.step, self.stage
         if s0 == 0 and step > 0:
@@ -241,7 +250,7 @@ class NetworkNode(Node):
         for g in groups:
             self.down_pubs[g].publish(wire.wrap_cdr(_bundle(rid, step, s0, g, parts[g])))
         for payload in to_monitor:
-            self.state_pub.publish(wire.wrap_cdr(payload))
+            self._to_monitor(payload)
         if s0 == 0:
             self._publish_clock(step)
         self._next_stage(step, last)
@@ -334,8 +343,26 @@ class NetworkNode(Node):
         return wire.encode_state(self.settings.run_id, step, self.r, self.v, frac, self.active_agents)
 
     def _publish_state(self, step: int, frac: float) -> None:
-        self.state_pub.publish(wire.wrap_cdr(self._state_payload(step, frac)))
+        self._to_monitor(self._state_payload(step, frac))
+        self.flush_monitor()
         self._publish_clock(step)
+
+    def _to_monitor(self, payload: bytes) -> None:
+        if self._for_monitor and self._for_monitor_bytes + len(payload) > MONITOR_BUNDLE_BYTES:
+            self.flush_monitor()
+        self._for_monitor.append(payload)
+        self._for_monitor_bytes += len(payload)
+        if self._for_monitor_bytes >= MONITOR_BUNDLE_BYTES:
+            self.flush_monitor()
+
+    def flush_monitor(self) -> None:
+        """Send what the monitor has not got yet: one message alone, more in a BUNDLE."""
+        if not self._for_monitor:
+            return
+        first = wire.decode_header(self._for_monitor[0])
+        self.state_pub.publish(wire.wrap_cdr(_bundle(self.settings.run_id, first.step, 0, -1,
+                                                     self._for_monitor)))
+        self._for_monitor, self._for_monitor_bytes = [], 0
 
     def _publish_clock(self, step: int) -> None:
         """/clock for ROS tools; nothing is built when nobody listens (the bag's /clock
@@ -357,6 +384,7 @@ class NetworkNode(Node):
         stop = wire.wrap_cdr(wire.encode_control(self.settings.run_id, wire.STOP, self.step, code))
         for g in range(self.layout.n_groups):
             self.down_pubs[g].publish(stop)
+        self.flush_monitor()
         self.state_pub.publish(stop)
 
     def stats(self) -> dict:
@@ -371,9 +399,11 @@ class NetworkNode(Node):
 
     # ---- watchdog ---------------------------------------------------------------------
     def check_timeouts(self) -> None:
-        """Called periodically: end (or shrink) the run when agents went missing."""
+        """Called periodically: end (or shrink) the run when agents went missing; and send
+        the monitor what it has not got (so the live view never lags by more than a tick)."""
         if self.finished:
             return
+        self.flush_monitor()
         waited = time.monotonic() - self._wait_since
         if not self.started:
             if waited > self.settings.startup_timeout:
