@@ -18,8 +18,9 @@ each strip the disc meets, four column look-ups give the slots surely outside th
 chord (skipped), surely inside the inner chord (taken whole from the prefix sums) and the
 thin band between them, tested pair by pair, without branches, with the pairwise
 kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 16 slots at
-a time in 16 independent lanes (a loop the compiler vectorises without reordering any
-sum; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
+a time in 16 independent lanes (one vector of 16 doubles per sum, the loop over all of a
+receiver's strips written out in LLVM IR so the lanes stay in registers; no sum is
+reordered; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
 consecutive ones in cell order: the chords of the whole block are computed strip by strip
 in one branch-free loop over its receivers (vectorised: square roots, column numbers),
 then looked up in the column index, then each receiver sums its own strips.
@@ -59,7 +60,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .kernels import coupling_sums as pairwise_coupling_sums
 
@@ -208,6 +212,120 @@ def _bin(rd, rn, strip_points, cell_points):
             swx, swy, cwx, cwy, cx0, cy0, sumx, sumy)
 
 
+@intrinsic
+def _bands(typingctx, acc, sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2):
+    """The band of receiver b at (px, py) over strips ra <= r < rb of the window at w0:
+    slots [iq[0, r - w0, b], iq[1, r - w0, b]) and [iq[2, r - w0, b], iq[3, r - w0, b]),
+    tested with the pairwise predicate (delayed iff dx*dx + dy*dy > eps2, no fused
+    multiply-add), slot q0 + LANES m + l added to lane l of acc (3, LANES): the count, the
+    x and the y weight, in slot order. The loop written out in LLVM IR on vectors of
+    LANES doubles, so the lanes stay in registers over all the strips (the compiler kept
+    the lanes array in memory, and checked it against the slot arrays for overlap, once
+    per segment): the same operations in the same order as the scalar loop, so bit-equal."""
+    arrays = (acc, sx, sy, swx, swy)
+    if not all(isinstance(a, types.Array) and a.dtype == types.float64 and a.layout == "C"
+               for a in arrays) or acc.ndim != 2 or any(a.ndim != 1 for a in arrays[1:]):
+        return None     # contiguous float64 only: acc (3, LANES), the slot arrays (n + LANES,)
+    if not (isinstance(iq, types.Array) and iq.ndim == 3 and isinstance(iq.dtype, types.Integer)):
+        return None
+    sig = types.void(acc, sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2)
+
+    def codegen(context, builder, sig, args):
+        acc_a, sx_a, sy_a, swx_a, swy_a, iq_a, b_v, w0_v, ra_v, rb_v, px_v, py_v, e2_v = args
+
+        def data(i, v):
+            return context.make_array(sig.args[i])(context, builder, v).data
+
+        pacc, psx, psy, pwx, pwy = (data(i, v) for i, v in enumerate(args[:5]))
+        iqty = sig.args[5]
+        iqary = context.make_array(iqty)(context, builder, iq_a)
+        dbl = ir.DoubleType()
+        i64 = ir.IntType(64)
+        V = ir.VectorType(dbl, LANES)
+        VI = ir.VectorType(i64, LANES)
+        VP = V.as_pointer()
+        b_v, w0_v, ra_v, rb_v = (context.cast(builder, v, sig.args[6 + k], types.int64)
+                                 for k, v in enumerate((b_v, w0_v, ra_v, rb_v)))
+        px_v, py_v, e2_v = (context.cast(builder, v, sig.args[10 + k], types.float64)
+                            for k, v in enumerate((px_v, py_v, e2_v)))
+
+        def vptr(p, off):
+            return builder.bitcast(builder.gep(p, [off], inbounds=True), VP)
+
+        def splat(x, ty):
+            undef = ir.Constant(ty, ir.Undefined)
+            v = builder.insert_element(undef, x, ir.Constant(ir.IntType(32), 0))
+            spread = ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES)
+            return builder.shuffle_vector(v, undef, spread)
+
+        zero = ir.Constant(V, [0.0] * LANES)
+        one = ir.Constant(V, [1.0] * LANES)
+        iota = ir.Constant(VI, list(range(LANES)))
+        pxv = splat(px_v, V)
+        pyv = splat(py_v, V)
+        e2v = splat(e2_v, V)
+
+        def loop(lo, hi, acc0, body_fn, name):
+            """for q = lo; q < hi; (q, acc) = body_fn(q, acc): the final accumulators."""
+            entry = builder.block
+            hdr = builder.append_basic_block(name + ".hdr")
+            body = builder.append_basic_block(name + ".body")
+            done = builder.append_basic_block(name + ".done")
+            builder.branch(hdr)
+            builder.position_at_end(hdr)
+            q = builder.phi(i64)
+            q.add_incoming(lo, entry)
+            phis = [builder.phi(V) for _ in acc0]
+            for p, a in zip(phis, acc0):
+                p.add_incoming(a, entry)
+            builder.cbranch(builder.icmp_signed("<", q, hi), body, done)
+            builder.position_at_end(body)
+            qn, new = body_fn(q, phis)
+            q.add_incoming(qn, builder.block)
+            for p, a in zip(phis, new):
+                p.add_incoming(a, builder.block)
+            builder.branch(hdr)
+            builder.position_at_end(done)
+            return phis
+
+        def side(qb):
+            # one group of LANES slots q .. q + LANES - 1 of a segment ending at qb
+            qbv = splat(qb, VI)
+
+            def body(q, a):
+                X = builder.load(vptr(psx, q), align=8)
+                Y = builder.load(vptr(psy, q), align=8)
+                WX = builder.load(vptr(pwx, q), align=8)
+                WY = builder.load(vptr(pwy, q), align=8)
+                dx = builder.fsub(pxv, X)
+                dy = builder.fsub(pyv, Y)
+                d2 = builder.fadd(builder.fmul(dx, dx), builder.fmul(dy, dy))
+                far = builder.fcmp_ordered(">", d2, e2v)      # delayed: not in the band's sums
+                past = builder.icmp_signed(">=", builder.add(iota, splat(q, VI)), qbv)
+                u = builder.select(builder.or_(far, past), zero, one)   # 1.0: undelayed
+                return (builder.add(q, ir.Constant(i64, LANES)),
+                        [builder.fadd(a[0], u), builder.fadd(a[1], builder.fmul(u, WX)),
+                         builder.fadd(a[2], builder.fmul(u, WY))])
+            return body
+
+        def strip(r, a):
+            rr = builder.sub(r, w0_v)
+            qs = [context.cast(builder, builder.load(cgutils.get_item_pointer(
+                      context, builder, iqty, iqary, [ir.Constant(i64, k), rr, b_v])),
+                      iqty.dtype, types.int64) for k in range(4)]
+            a = loop(qs[0], qs[1], a, side(qs[1]), "band.left")
+            a = loop(qs[2], qs[3], a, side(qs[3]), "band.right")
+            return builder.add(r, ir.Constant(i64, 1)), a
+
+        a0 = [builder.load(vptr(pacc, ir.Constant(i64, LANES * k)), align=8) for k in range(3)]
+        a = loop(ra_v, rb_v, a0, strip, "band.strips")
+        for k in range(3):
+            builder.store(a[k], vptr(pacc, ir.Constant(i64, LANES * k)), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 @njit(cache=True, inline="always")
 def _chords(r, px, py, s, et, ei, x0, y0, hs, ihc, ncols):
     """Strip r against the disc around (px, py), without branches or memory reads:
@@ -297,10 +415,12 @@ def _block(k0, k1, order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work,
         for b in range(nb):
             px = fs[0, b]
             py = fs[1, b]
-            ac = lanes[b, 0]
-            ax = lanes[b, 1]
-            ay = lanes[b, 2]
-            for r in range(max(w0, ist[0, b]), min(w1, ist[1, b] + 1)):
+            ra = max(w0, ist[0, b])
+            rb = min(w1, ist[1, b] + 1)
+            # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at a
+            # time without branches (slots past a segment's end are masked out)
+            _bands(lanes[b], sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2)
+            for r in range(ra, rb):
                 q0 = iq[0, r - w0, b]
                 q1 = iq[1, r - w0, b]
                 q2 = iq[2, r - w0, b]
@@ -310,23 +430,7 @@ def _block(k0, k1, order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work,
                     ist[2, b] += q2 - q1
                     fs[5, b] += cwx[q2 + r] - cwx[q1 + r]
                     fs[6, b] += cwy[q2 + r] - cwy[q1 + r]
-                # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at
-                # a time without branches (slots past the segment's end are masked out)
-                ist[4, b] += q3 - q2 + q1 - q0
-                for side in range(2):
-                    qa = q0 if side == 0 else q2
-                    qb = q1 if side == 0 else q3
-                    for q in range(qa, qb, LANES):
-                        m = qb - q
-                        for l in range(LANES):
-                            qq = np.uint64(q + l)   # unsigned: no wraparound code
-                            dx = px - sx[qq]
-                            dy = py - sy[qq]
-                            # the pairwise predicate (delayed iff d^2 > eps^2); lanes past the end
-                            u = 0.0 if (dx * dx + dy * dy > eps2) | (l >= m) else 1.0
-                            ac[l] += u
-                            ax[l] += u * swx[qq]
-                            ay[l] += u * swy[qq]
+                ist[4, b] += q3 - q2 + q1 - q0   # the band's slots
     for b in range(nb):
         g = order[k0 + b]
         i = recv_idx[g]
