@@ -133,10 +133,59 @@ def _cell_sort(pts, x0, y0, inv_y, inv_x, ncols, nrows):
     return start, perm
 
 
+@njit(cache=True, inline="always")
+def _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    """Strip r: each of its cells sorted by x (stable), its slots filled and the prefix
+    sums of its weights. Touches only strip r's slots: the strips are independent."""
+    for c in range(r * ncols, (r + 1) * ncols):
+        a, b = colstart[c], colstart[c + 1]
+        if b - a > 32:      # a crowded cell (a tight cluster): merge sort
+            seg = perm[a:b].copy()
+            perm[a:b] = seg[np.argsort(rd[seg, 0], kind="mergesort")]
+        else:               # a few points: insertion sort (stable, like the merge sort)
+            for t in range(a + 1, b):
+                j = perm[t]
+                x = rd[j, 0]
+                u = t
+                while u > a and rd[perm[u - 1], 0] > x:
+                    perm[u] = perm[u - 1]
+                    u -= 1
+                perm[u] = j
+    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
+    wx = 0.0
+    wy = 0.0
+    cwx[rstart[r] + r] = 0.0
+    cwy[rstart[r] + r] = 0.0
+    for q in range(rstart[r], rstart[r + 1]):
+        j = perm[q]
+        sx[q] = rd[j, 0]
+        sy[q] = rd[j, 1]
+        swx[q] = rn[j, 0] - rd[j, 0]
+        swy[q] = rn[j, 1] - rd[j, 1]
+        wx += swx[q]
+        wy += swy[q]
+        cwx[q + r + 1] = wx
+        cwy[q + r + 1] = wy
+
+
 @njit(cache=True)
-def _bin(rd, rn, strip_points, cell_points):
+def _strips_serial(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    for r in range(nrows):
+        _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+
+
+@njit(cache=True, parallel=True)
+def _strips_parallel(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    # the same per-strip arithmetic as _strips_serial: bit-equal whatever the threads
+    for r in prange(nrows):
+        _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+
+
+@njit(cache=True)
+def _bin(rd, rn, strip_points, cell_points, parallel=False):
     """Strips of height hs over the delayed positions, each sorted by x, with per-strip
-    prefix sums of the weights r(t) - r(t - tau) and a column index of width hc."""
+    prefix sums of the weights r(t) - r(t - tau) and a column index of width hc. With
+    ``parallel`` the strips are sorted and summed on numba's threads (bit-equal)."""
     n = rd.shape[0]
     xmin, ymin, xmax, ymax = _box(rd)
     ex, ey = xmax - xmin, ymax - ymin
@@ -158,49 +207,22 @@ def _bin(rd, rn, strip_points, cell_points):
     absmax = max(max(abs(xmin), abs(xmax)), max(abs(ymin), abs(ymax)))
     # counting sort by cell (strip-major), then by x inside each cell: each strip ends up
     # sorted by x, and the cell starts are the column index
-    ncell = nrows * ncols
     colstart, perm = _cell_sort(rd, xmin, ymin, ihs, ihc, ncols, nrows)
-    for c in range(ncell):
-        a, b = colstart[c], colstart[c + 1]
-        if b - a > 32:      # a crowded cell (a tight cluster): merge sort
-            seg = perm[a:b].copy()
-            perm[a:b] = seg[np.argsort(rd[seg, 0], kind="mergesort")]
-        else:               # a few points: insertion sort (stable, like the merge sort)
-            for t in range(a + 1, b):
-                j = perm[t]
-                x = rd[j, 0]
-                u = t
-                while u > a and rd[perm[u - 1], 0] > x:
-                    perm[u] = perm[u - 1]
-                    u -= 1
-                perm[u] = j
     # LANES slots of padding: the band loop reads whole groups of LANES slots and masks
     # those past a segment's end
     sx = np.zeros(n + LANES)
     sy = np.zeros(n + LANES)
     swx = np.zeros(n + LANES)
     swy = np.zeros(n + LANES)
-    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     cwx = np.empty(n + nrows)
     cwy = np.empty(n + nrows)
     rstart = np.empty(nrows + 1, np.int64)
     for r in range(nrows + 1):
         rstart[r] = colstart[r * ncols]
-    for r in range(nrows):
-        wx = 0.0
-        wy = 0.0
-        cwx[rstart[r] + r] = 0.0
-        cwy[rstart[r] + r] = 0.0
-        for q in range(rstart[r], rstart[r + 1]):
-            j = perm[q]
-            sx[q] = rd[j, 0]
-            sy[q] = rd[j, 1]
-            swx[q] = rn[j, 0] - rd[j, 0]
-            swy[q] = rn[j, 1] - rd[j, 1]
-            wx += swx[q]
-            wy += swy[q]
-            cwx[q + r + 1] = wx
-            cwy[q + r + 1] = wy
+    if parallel:
+        _strips_parallel(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+    else:
+        _strips_serial(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
     # the global sum of delayed positions, relative to the reference r_0(t - tau)
     cx0, cy0 = rd[0, 0], rd[0, 1]
     sumx = 0.0
@@ -534,7 +556,8 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
         cutoff_repulsion_sums(r_recv, recv_idx, r_now, l_r, d_c, rep, parallel)
     elif with_repulsion:
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
-    grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points))
+    grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points),
+               parallel and r_delayed.shape[0] >= PARALLEL_MIN_RECEIVERS)
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
     # receivers in the order of their strip and column, so neighbours reuse the same
     # strips from cache; each receiver's arithmetic is its own, so the order changes no bit

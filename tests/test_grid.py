@@ -152,6 +152,24 @@ def test_thread_count_does_not_change_bits():
     assert all(np.array_equal(a, b) for a, b in zip(one, serial))
 
 
+@pytest.mark.parametrize("state", ["random", "clusters", "lattice"])
+def test_parallel_binning(state):
+    """From PARALLEL_MIN_RECEIVERS senders on, the strips are sorted and summed on the
+    threads: every array of the bins bit-equal to the serial binning (crowded cells, the
+    merge sort, included), and the sums the pairwise kernel's."""
+    n = grid_module.PARALLEL_MIN_RECEIVERS + 500
+    rng = np.random.default_rng(37)
+    rn, rd = _states(state, n, rng)
+    idx = np.arange(n, dtype=np.int64)
+    one, two = _one_and_two_threads(lambda: grid_module._bin(rd, rn, 4.0, 0.5, True))
+    serial = grid_module._bin(rd, rn, 4.0, 0.5, False)
+    for a, b, c in zip(serial, one, two):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+    if state == "clusters":
+        assert np.diff(serial[10]).max() > 32     # cells crowded enough for the merge sort
+    _check(rn, rd, rn, idx, 0.25)
+
+
 def test_kernel_parameter():
     assert SwarmParams(n_agents=150).resolved_kernel == "pairwise"
     assert SwarmParams(n_agents=5000).resolved_kernel == "grid"
