@@ -17,8 +17,8 @@ prefix sums of the weights r(t) - r(t - tau) along it, and a column index (colum
 each strip the disc meets, four column look-ups give the slots surely outside the outer
 chord (skipped), surely inside the inner chord (taken whole from the prefix sums) and the
 thin band between them, tested pair by pair, without branches, with the pairwise
-kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 16 slots at
-a time in 16 independent lanes (one vector of 16 doubles per sum, the loop over all of a
+kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 8 slots at
+a time in 8 independent lanes (one vector of 8 doubles per sum, the loop over all of a
 receiver's strips written out in LLVM IR so the lanes stay in registers; no sum is
 reordered; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
 consecutive ones in cell order: the chords of the whole block are computed strip by strip
@@ -37,14 +37,14 @@ Guarantee (tested): ``hsum`` equal; ``|A_grid - A_pairwise| <= 1e-12 (N - 1) L``
 L the largest distance of any position (receiver, now, delayed) from the reference
 point — i.e. relative 1e-12 to the scale of the sum. The rows are independent and each is
 computed in an order fixed by the source, the receiver and the grid alone: the whole
-chords' prefix differences in strip order; the band's slot q0 + 16 m + l of a segment
-added to lane l, in slot order; the 16 lanes added in lane order; then whole + band. The
+chords' prefix differences in strip order; the band's slot q0 + 8 m + l of a segment
+added to lane l, in slot order; the 8 lanes added in lane order; then whole + band. The
 block a receiver shares changes only where its chords are computed, not their values,
 so results do not depend on the thread count or on how the receivers are batched (the
 ROS network gets the same bits as the simulator).
 
 Cost per call: O(N log N) to bin plus, per receiver, about 2 eps / hs strips (four
-column look-ups and two square roots each, and a group of 16 lanes at least for each
+column look-ups and two square roots each, and a group of 8 lanes at least for each
 non-empty side of the band) and the points of the cut band, about
 4 eps hs rho for density rho (plus about one column per chord end); with hs ~ 1/sqrt(rho)
 both grow as eps sqrt(rho). Worst case (tight clusters the circle cuts through) O(N^2).
@@ -75,7 +75,7 @@ STRIP_POINTS = 4.0
 CELL_POINTS = 0.5
 _SLACK = 1e-9
 #: Slots of the band tested together (independent sums, combined in a fixed order).
-LANES = 16
+LANES = 8
 #: Receivers (consecutive in cell order) whose chords are computed together.
 BLOCK = 16
 #: Strips per pass of a block's chords (bounds the scratch space).
