@@ -442,17 +442,29 @@ def _block(k0, k1, order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work,
             # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at a
             # time without branches (slots past a segment's end are masked out)
             _bands(lanes[b], sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2)
+            # the whole chords' sums and the counts in locals (in the arrays they went
+            # through memory at every strip: the compiler cannot rule out overlaps)
+            wx = fs[5, b]
+            wy = fs[6, b]
+            nwhole = ist[2, b]
+            nmet = ist[3, b]
+            nband = ist[4, b]
             for r in range(ra, rb):
                 q0 = iq[0, r - w0, b]
                 q1 = iq[1, r - w0, b]
                 q2 = iq[2, r - w0, b]
                 q3 = iq[3, r - w0, b]
-                ist[3, b] += iq[4, r - w0, b]
+                nmet += iq[4, r - w0, b]
                 if q2 > q1:       # inside the inner chord: taken whole
-                    ist[2, b] += q2 - q1
-                    fs[5, b] += cwx[q2 + r] - cwx[q1 + r]
-                    fs[6, b] += cwy[q2 + r] - cwy[q1 + r]
-                ist[4, b] += q3 - q2 + q1 - q0   # the band's slots
+                    nwhole += q2 - q1
+                    wx += cwx[q2 + r] - cwx[q1 + r]
+                    wy += cwy[q2 + r] - cwy[q1 + r]
+                nband += q3 - q2 + q1 - q0   # the band's slots
+            fs[5, b] = wx
+            fs[6, b] = wy
+            ist[2, b] = nwhole
+            ist[3, b] = nmet
+            ist[4, b] = nband
     for b in range(nb):
         g = order[k0 + b]
         i = recv_idx[g]
