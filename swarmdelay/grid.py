@@ -17,9 +17,10 @@ prefix sums of the weights r(t) - r(t - tau) along it, and a column index (colum
 each strip the disc meets, four column look-ups give the slots surely outside the outer
 chord (skipped), surely inside the inner chord (taken whole from the prefix sums) and the
 thin band between them, tested pair by pair, without branches, with the pairwise
-kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 16 slots at
-a time in 16 independent lanes (a loop the compiler vectorises without reordering any
-sum; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
+kernel's own predicate (``dx*dx + dy*dy > eps*eps`` means delayed), ``LANES`` = 8 slots at
+a time in 8 independent lanes (one vector of 8 doubles per sum, the loop over all of a
+receiver's strips written out in LLVM IR so the lanes stay in registers; no sum is
+reordered; slots past a segment's end are masked). The receivers go in blocks of ``BLOCK`` = 16
 consecutive ones in cell order: the chords of the whole block are computed strip by strip
 in one branch-free loop over its receivers (vectorised: square roots, column numbers),
 then looked up in the column index, then each receiver sums its own strips.
@@ -36,14 +37,14 @@ Guarantee (tested): ``hsum`` equal; ``|A_grid - A_pairwise| <= 1e-12 (N - 1) L``
 L the largest distance of any position (receiver, now, delayed) from the reference
 point — i.e. relative 1e-12 to the scale of the sum. The rows are independent and each is
 computed in an order fixed by the source, the receiver and the grid alone: the whole
-chords' prefix differences in strip order; the band's slot q0 + 16 m + l of a segment
-added to lane l, in slot order; the 16 lanes added in lane order; then whole + band. The
+chords' prefix differences in strip order; the band's slot q0 + 8 m + l of a segment
+added to lane l, in slot order; the 8 lanes added in lane order; then whole + band. The
 block a receiver shares changes only where its chords are computed, not their values,
 so results do not depend on the thread count or on how the receivers are batched (the
 ROS network gets the same bits as the simulator).
 
 Cost per call: O(N log N) to bin plus, per receiver, about 2 eps / hs strips (four
-column look-ups and two square roots each, and a group of 16 lanes at least for each
+column look-ups and two square roots each, and a group of 8 lanes at least for each
 non-empty side of the band) and the points of the cut band, about
 4 eps hs rho for density rho (plus about one column per chord end); with hs ~ 1/sqrt(rho)
 both grow as eps sqrt(rho). Worst case (tight clusters the circle cuts through) O(N^2).
@@ -59,7 +60,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .kernels import coupling_sums as pairwise_coupling_sums
 
@@ -71,7 +75,7 @@ STRIP_POINTS = 4.0
 CELL_POINTS = 0.5
 _SLACK = 1e-9
 #: Slots of the band tested together (independent sums, combined in a fixed order).
-LANES = 16
+LANES = 8
 #: Receivers (consecutive in cell order) whose chords are computed together.
 BLOCK = 16
 #: Strips per pass of a block's chords (bounds the scratch space).
@@ -129,10 +133,59 @@ def _cell_sort(pts, x0, y0, inv_y, inv_x, ncols, nrows):
     return start, perm
 
 
+@njit(cache=True, inline="always")
+def _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    """Strip r: each of its cells sorted by x (stable), its slots filled and the prefix
+    sums of its weights. Touches only strip r's slots: the strips are independent."""
+    for c in range(r * ncols, (r + 1) * ncols):
+        a, b = colstart[c], colstart[c + 1]
+        if b - a > 32:      # a crowded cell (a tight cluster): merge sort
+            seg = perm[a:b].copy()
+            perm[a:b] = seg[np.argsort(rd[seg, 0], kind="mergesort")]
+        else:               # a few points: insertion sort (stable, like the merge sort)
+            for t in range(a + 1, b):
+                j = perm[t]
+                x = rd[j, 0]
+                u = t
+                while u > a and rd[perm[u - 1], 0] > x:
+                    perm[u] = perm[u - 1]
+                    u -= 1
+                perm[u] = j
+    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
+    wx = 0.0
+    wy = 0.0
+    cwx[rstart[r] + r] = 0.0
+    cwy[rstart[r] + r] = 0.0
+    for q in range(rstart[r], rstart[r + 1]):
+        j = perm[q]
+        sx[q] = rd[j, 0]
+        sy[q] = rd[j, 1]
+        swx[q] = rn[j, 0] - rd[j, 0]
+        swy[q] = rn[j, 1] - rd[j, 1]
+        wx += swx[q]
+        wy += swy[q]
+        cwx[q + r + 1] = wx
+        cwy[q + r + 1] = wy
+
+
 @njit(cache=True)
-def _bin(rd, rn, strip_points, cell_points):
+def _strips_serial(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    for r in range(nrows):
+        _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+
+
+@njit(cache=True, parallel=True)
+def _strips_parallel(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy):
+    # the same per-strip arithmetic as _strips_serial: bit-equal whatever the threads
+    for r in prange(nrows):
+        _strip(r, rd, rn, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+
+
+@njit(cache=True)
+def _bin(rd, rn, strip_points, cell_points, parallel=False):
     """Strips of height hs over the delayed positions, each sorted by x, with per-strip
-    prefix sums of the weights r(t) - r(t - tau) and a column index of width hc."""
+    prefix sums of the weights r(t) - r(t - tau) and a column index of width hc. With
+    ``parallel`` the strips are sorted and summed on numba's threads (bit-equal)."""
     n = rd.shape[0]
     xmin, ymin, xmax, ymax = _box(rd)
     ex, ey = xmax - xmin, ymax - ymin
@@ -154,49 +207,22 @@ def _bin(rd, rn, strip_points, cell_points):
     absmax = max(max(abs(xmin), abs(xmax)), max(abs(ymin), abs(ymax)))
     # counting sort by cell (strip-major), then by x inside each cell: each strip ends up
     # sorted by x, and the cell starts are the column index
-    ncell = nrows * ncols
     colstart, perm = _cell_sort(rd, xmin, ymin, ihs, ihc, ncols, nrows)
-    for c in range(ncell):
-        a, b = colstart[c], colstart[c + 1]
-        if b - a > 32:      # a crowded cell (a tight cluster): merge sort
-            seg = perm[a:b].copy()
-            perm[a:b] = seg[np.argsort(rd[seg, 0], kind="mergesort")]
-        else:               # a few points: insertion sort (stable, like the merge sort)
-            for t in range(a + 1, b):
-                j = perm[t]
-                x = rd[j, 0]
-                u = t
-                while u > a and rd[perm[u - 1], 0] > x:
-                    perm[u] = perm[u - 1]
-                    u -= 1
-                perm[u] = j
     # LANES slots of padding: the band loop reads whole groups of LANES slots and masks
     # those past a segment's end
     sx = np.zeros(n + LANES)
     sy = np.zeros(n + LANES)
     swx = np.zeros(n + LANES)
     swy = np.zeros(n + LANES)
-    # prefix sums per strip: strip r owns slots rstart[r] + r .. rstart[r + 1] + r
     cwx = np.empty(n + nrows)
     cwy = np.empty(n + nrows)
     rstart = np.empty(nrows + 1, np.int64)
     for r in range(nrows + 1):
         rstart[r] = colstart[r * ncols]
-    for r in range(nrows):
-        wx = 0.0
-        wy = 0.0
-        cwx[rstart[r] + r] = 0.0
-        cwy[rstart[r] + r] = 0.0
-        for q in range(rstart[r], rstart[r + 1]):
-            j = perm[q]
-            sx[q] = rd[j, 0]
-            sy[q] = rd[j, 1]
-            swx[q] = rn[j, 0] - rd[j, 0]
-            swy[q] = rn[j, 1] - rd[j, 1]
-            wx += swx[q]
-            wy += swy[q]
-            cwx[q + r + 1] = wx
-            cwy[q + r + 1] = wy
+    if parallel:
+        _strips_parallel(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
+    else:
+        _strips_serial(rd, rn, nrows, ncols, colstart, perm, rstart, sx, sy, swx, swy, cwx, cwy)
     # the global sum of delayed positions, relative to the reference r_0(t - tau)
     cx0, cy0 = rd[0, 0], rd[0, 1]
     sumx = 0.0
@@ -206,6 +232,120 @@ def _bin(rd, rn, strip_points, cell_points):
         sumy += rd[j, 1] - cy0
     return (xmin, ymin, hs, hc, ihs, ihc, ncols, nrows, absmax, rstart, colstart, sx, sy,
             swx, swy, cwx, cwy, cx0, cy0, sumx, sumy)
+
+
+@intrinsic
+def _bands(typingctx, acc, sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2):
+    """The band of receiver b at (px, py) over strips ra <= r < rb of the window at w0:
+    slots [iq[0, r - w0, b], iq[1, r - w0, b]) and [iq[2, r - w0, b], iq[3, r - w0, b]),
+    tested with the pairwise predicate (delayed iff dx*dx + dy*dy > eps2, no fused
+    multiply-add), slot q0 + LANES m + l added to lane l of acc (3, LANES): the count, the
+    x and the y weight, in slot order. The loop written out in LLVM IR on vectors of
+    LANES doubles, so the lanes stay in registers over all the strips (the compiler kept
+    the lanes array in memory, and checked it against the slot arrays for overlap, once
+    per segment): the same operations in the same order as the scalar loop, so bit-equal."""
+    arrays = (acc, sx, sy, swx, swy)
+    if not all(isinstance(a, types.Array) and a.dtype == types.float64 and a.layout == "C"
+               for a in arrays) or acc.ndim != 2 or any(a.ndim != 1 for a in arrays[1:]):
+        return None     # contiguous float64 only: acc (3, LANES), the slot arrays (n + LANES,)
+    if not (isinstance(iq, types.Array) and iq.ndim == 3 and isinstance(iq.dtype, types.Integer)):
+        return None
+    sig = types.void(acc, sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2)
+
+    def codegen(context, builder, sig, args):
+        acc_a, sx_a, sy_a, swx_a, swy_a, iq_a, b_v, w0_v, ra_v, rb_v, px_v, py_v, e2_v = args
+
+        def data(i, v):
+            return context.make_array(sig.args[i])(context, builder, v).data
+
+        pacc, psx, psy, pwx, pwy = (data(i, v) for i, v in enumerate(args[:5]))
+        iqty = sig.args[5]
+        iqary = context.make_array(iqty)(context, builder, iq_a)
+        dbl = ir.DoubleType()
+        i64 = ir.IntType(64)
+        V = ir.VectorType(dbl, LANES)
+        VI = ir.VectorType(i64, LANES)
+        VP = V.as_pointer()
+        b_v, w0_v, ra_v, rb_v = (context.cast(builder, v, sig.args[6 + k], types.int64)
+                                 for k, v in enumerate((b_v, w0_v, ra_v, rb_v)))
+        px_v, py_v, e2_v = (context.cast(builder, v, sig.args[10 + k], types.float64)
+                            for k, v in enumerate((px_v, py_v, e2_v)))
+
+        def vptr(p, off):
+            return builder.bitcast(builder.gep(p, [off], inbounds=True), VP)
+
+        def splat(x, ty):
+            undef = ir.Constant(ty, ir.Undefined)
+            v = builder.insert_element(undef, x, ir.Constant(ir.IntType(32), 0))
+            spread = ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES)
+            return builder.shuffle_vector(v, undef, spread)
+
+        zero = ir.Constant(V, [0.0] * LANES)
+        one = ir.Constant(V, [1.0] * LANES)
+        iota = ir.Constant(VI, list(range(LANES)))
+        pxv = splat(px_v, V)
+        pyv = splat(py_v, V)
+        e2v = splat(e2_v, V)
+
+        def loop(lo, hi, acc0, body_fn, name):
+            """for q = lo; q < hi; (q, acc) = body_fn(q, acc): the final accumulators."""
+            entry = builder.block
+            hdr = builder.append_basic_block(name + ".hdr")
+            body = builder.append_basic_block(name + ".body")
+            done = builder.append_basic_block(name + ".done")
+            builder.branch(hdr)
+            builder.position_at_end(hdr)
+            q = builder.phi(i64)
+            q.add_incoming(lo, entry)
+            phis = [builder.phi(V) for _ in acc0]
+            for p, a in zip(phis, acc0):
+                p.add_incoming(a, entry)
+            builder.cbranch(builder.icmp_signed("<", q, hi), body, done)
+            builder.position_at_end(body)
+            qn, new = body_fn(q, phis)
+            q.add_incoming(qn, builder.block)
+            for p, a in zip(phis, new):
+                p.add_incoming(a, builder.block)
+            builder.branch(hdr)
+            builder.position_at_end(done)
+            return phis
+
+        def side(qb):
+            # one group of LANES slots q .. q + LANES - 1 of a segment ending at qb
+            qbv = splat(qb, VI)
+
+            def body(q, a):
+                X = builder.load(vptr(psx, q), align=8)
+                Y = builder.load(vptr(psy, q), align=8)
+                WX = builder.load(vptr(pwx, q), align=8)
+                WY = builder.load(vptr(pwy, q), align=8)
+                dx = builder.fsub(pxv, X)
+                dy = builder.fsub(pyv, Y)
+                d2 = builder.fadd(builder.fmul(dx, dx), builder.fmul(dy, dy))
+                far = builder.fcmp_ordered(">", d2, e2v)      # delayed: not in the band's sums
+                past = builder.icmp_signed(">=", builder.add(iota, splat(q, VI)), qbv)
+                u = builder.select(builder.or_(far, past), zero, one)   # 1.0: undelayed
+                return (builder.add(q, ir.Constant(i64, LANES)),
+                        [builder.fadd(a[0], u), builder.fadd(a[1], builder.fmul(u, WX)),
+                         builder.fadd(a[2], builder.fmul(u, WY))])
+            return body
+
+        def strip(r, a):
+            rr = builder.sub(r, w0_v)
+            qs = [context.cast(builder, builder.load(cgutils.get_item_pointer(
+                      context, builder, iqty, iqary, [ir.Constant(i64, k), rr, b_v])),
+                      iqty.dtype, types.int64) for k in range(4)]
+            a = loop(qs[0], qs[1], a, side(qs[1]), "band.left")
+            a = loop(qs[2], qs[3], a, side(qs[3]), "band.right")
+            return builder.add(r, ir.Constant(i64, 1)), a
+
+        a0 = [builder.load(vptr(pacc, ir.Constant(i64, LANES * k)), align=8) for k in range(3)]
+        a = loop(ra_v, rb_v, a0, strip, "band.strips")
+        for k in range(3):
+            builder.store(a[k], vptr(pacc, ir.Constant(i64, LANES * k)), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @njit(cache=True, inline="always")
@@ -297,36 +437,34 @@ def _block(k0, k1, order, r_recv, recv_idx, rd, rn, eps, grid, attr, hsum, work,
         for b in range(nb):
             px = fs[0, b]
             py = fs[1, b]
-            ac = lanes[b, 0]
-            ax = lanes[b, 1]
-            ay = lanes[b, 2]
-            for r in range(max(w0, ist[0, b]), min(w1, ist[1, b] + 1)):
+            ra = max(w0, ist[0, b])
+            rb = min(w1, ist[1, b] + 1)
+            # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at a
+            # time without branches (slots past a segment's end are masked out)
+            _bands(lanes[b], sx, sy, swx, swy, iq, b, w0, ra, rb, px, py, eps2)
+            # the whole chords' sums and the counts in locals (in the arrays they went
+            # through memory at every strip: the compiler cannot rule out overlaps)
+            wx = fs[5, b]
+            wy = fs[6, b]
+            nwhole = ist[2, b]
+            nmet = ist[3, b]
+            nband = ist[4, b]
+            for r in range(ra, rb):
                 q0 = iq[0, r - w0, b]
                 q1 = iq[1, r - w0, b]
                 q2 = iq[2, r - w0, b]
                 q3 = iq[3, r - w0, b]
-                ist[3, b] += iq[4, r - w0, b]
+                nmet += iq[4, r - w0, b]
                 if q2 > q1:       # inside the inner chord: taken whole
-                    ist[2, b] += q2 - q1
-                    fs[5, b] += cwx[q2 + r] - cwx[q1 + r]
-                    fs[6, b] += cwy[q2 + r] - cwy[q1 + r]
-                # the rest, left [q0, q1) and right [q2, q3), pair by pair, LANES slots at
-                # a time without branches (slots past the segment's end are masked out)
-                ist[4, b] += q3 - q2 + q1 - q0
-                for side in range(2):
-                    qa = q0 if side == 0 else q2
-                    qb = q1 if side == 0 else q3
-                    for q in range(qa, qb, LANES):
-                        m = qb - q
-                        for l in range(LANES):
-                            qq = np.uint64(q + l)   # unsigned: no wraparound code
-                            dx = px - sx[qq]
-                            dy = py - sy[qq]
-                            # the pairwise predicate (delayed iff d^2 > eps^2); lanes past the end
-                            u = 0.0 if (dx * dx + dy * dy > eps2) | (l >= m) else 1.0
-                            ac[l] += u
-                            ax[l] += u * swx[qq]
-                            ay[l] += u * swy[qq]
+                    nwhole += q2 - q1
+                    wx += cwx[q2 + r] - cwx[q1 + r]
+                    wy += cwy[q2 + r] - cwy[q1 + r]
+                nband += q3 - q2 + q1 - q0   # the band's slots
+            fs[5, b] = wx
+            fs[6, b] = wy
+            ist[2, b] = nwhole
+            ist[3, b] = nmet
+            ist[4, b] = nband
     for b in range(nb):
         g = order[k0 + b]
         i = recv_idx[g]
@@ -430,7 +568,8 @@ def grid_coupling_sums(r_recv: np.ndarray, recv_idx: np.ndarray, r_now: np.ndarr
         cutoff_repulsion_sums(r_recv, recv_idx, r_now, l_r, d_c, rep, parallel)
     elif with_repulsion:
         pairwise_coupling_sums(r_recv, recv_idx, r_now, r_delayed, eps, None, l_r, True, out)
-    grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points))
+    grid = _bin(r_delayed, r_now, float(strip_points), float(cell_points),
+               parallel and r_delayed.shape[0] >= PARALLEL_MIN_RECEIVERS)
     query = _query_parallel if parallel and g >= PARALLEL_MIN_RECEIVERS else _query_serial
     # receivers in the order of their strip and column, so neighbours reuse the same
     # strips from cache; each receiver's arithmetic is its own, so the order changes no bit
