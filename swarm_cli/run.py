@@ -201,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
         shm_removed = clean_run_files(lease.domain_id, run_started - 1.0)
         summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
         network = json.loads(stats_file.read_text()) if stats_file.exists() else {}
+        if outcome.network_code == -signal.SIGALRM and network.get("exit_code") is not None:
+            outcome.network_code = network["exit_code"]  # its stats were written before its teardown
     finally:
         lease.release()
         for f in workdir.glob("*"):
@@ -235,6 +237,9 @@ def run(args: argparse.Namespace) -> int:
                   f"({network['steps_per_s']:.0f} steps/s, start-up excluded)")
     if outcome.startup_failed:
         print(f"swarm run: {outcome.startup_failed}", file=sys.stderr)
+    if outcome.alarmed:
+        print(f"swarm run: the ROS teardown of {', '.join(outcome.alarmed)} hung after its work was "
+              "done; ended by its alarm (its threads' stacks are above)", file=sys.stderr)
     if outcome.lingered:
         print(f"swarm run: {', '.join(outcome.lingered)} had not exited {outcome.drain_timeout:.0f} s "
               "after the network ended: killed", file=sys.stderr)

@@ -60,8 +60,15 @@ class RunOutcome:
             return 1
         if self.network_code != 0:
             return shell_code(self.network_code)
-        bad = [c for c in self.codes.values() if c not in (0, None)]
+        bad = [c for c in self.codes.values() if c not in (0, None, -signal.SIGALRM)]
         return shell_code(bad[0]) if bad else 0
+
+    @property
+    def alarmed(self) -> list[str]:
+        """Children ended by their teardown alarm (``swarm_ros.runtime.teardown``): SIGALRM
+        is armed only once a node process's work is done and its outputs are written, so
+        such a child counts as done."""
+        return [name for name, c in self.codes.items() if c == -signal.SIGALRM]
 
 
 def shell_code(code: int) -> int:

@@ -9,6 +9,7 @@ The executor is the events executor driven by ``spin_once(timeout_sec=...)`` (it
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import time
@@ -81,6 +82,9 @@ def install_sigterm_as_interrupt() -> None:
 #: its work is done (outputs written) before it exits without them; well inside the
 #: launcher's 30 s drain, after which it would be killed as a hung process.
 TEARDOWN_TIMEOUT = 15.0
+#: Seconds after ``TEARDOWN_TIMEOUT`` at which SIGALRM ends a process the timer could not
+#: (the launcher counts a child ended so, after its work, as done: see ``swarm_ros.launcher``).
+TEARDOWN_ALARM_AFTER = 5.0
 _teardown = {"name": "node", "timer": None}
 
 
@@ -98,6 +102,15 @@ def teardown(executor, nodes, code: int) -> None:
         code = EXIT_INTERRUPTED
     elif exc is not None:
         code = EXIT_ERROR
+
+    # Backstop without the GIL: a C-level call that blocks while holding it (DDS teardown
+    # in CI: the monitor outlived the timer below by 15 s) keeps the timer's thread from
+    # running. SIGALRM's default action ends the process whatever it does; faulthandler
+    # (a C handler) first prints every thread's stack, so a recurrence says where it hung.
+    import faulthandler
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    faulthandler.register(signal.SIGALRM, file=sys.stderr, all_threads=True, chain=True)
+    signal.alarm(int(math.ceil(TEARDOWN_TIMEOUT + TEARDOWN_ALARM_AFTER)))
 
     def expire():
         print(f"{_teardown['name']}: ROS teardown did not end within {TEARDOWN_TIMEOUT:g} s; "
@@ -144,6 +157,7 @@ def run_process(name: str, body: Callable[[argparse.Namespace, Context], int],
             rclpy.try_shutdown(context=ctx)
         if _teardown["timer"] is not None:
             _teardown["timer"].cancel()
+            signal.alarm(0)
     return code
 
 

@@ -125,6 +125,7 @@ import argparse, sys, threading
 from swarm_ros import runtime
 from swarm_ros.runtime import Stop
 runtime.TEARDOWN_TIMEOUT = 0.5
+runtime.TEARDOWN_ALARM_AFTER = 0.5
 how = sys.argv[1]
 
 class Executor:
@@ -133,6 +134,9 @@ class Executor:
 
 class HangingNode:
     def destroy_node(self):
+        if how == "gil":  # a C call that blocks holding the GIL: no Python thread runs
+            import ctypes
+            ctypes.PyDLL(None).sleep(600)
         threading.Event().wait()  # as a participant that never lets go
 
 def body(args, ctx):
@@ -147,6 +151,16 @@ def body(args, ctx):
 
 sys.exit(runtime.run_process("probe", body, argparse.ArgumentParser(), []))
 '''
+
+
+def test_a_teardown_hanging_with_the_gil_held_ends_by_its_alarm(tmp_path):
+    """The timer needs the GIL; a teardown blocked in C while holding it is ended by
+    SIGALRM, after faulthandler has printed where every thread was."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(TEARDOWN_PROBE)
+    proc = subprocess.run([sys.executable, str(probe), "gil"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGALRM, proc.stderr
+    assert "destroy_node" in proc.stderr and "Current thread" in proc.stderr
 
 
 @pytest.mark.parametrize("how,code", [("ok", 4), ("stop", 3), ("interrupt", 130)])

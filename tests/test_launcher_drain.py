@@ -41,3 +41,14 @@ def test_children_that_end_within_the_drain_are_not_killed():
 
 def test_shell_code():
     assert [shell_code(c) for c in (0, 3, 130, -9, -15)] == [0, 3, 130, 137, 143]
+
+
+def test_a_child_ended_by_its_teardown_alarm_counts_as_done():
+    """SIGALRM is armed only after a node process's work is done (runtime.teardown)."""
+    launcher = _launcher_with([
+        ("monitor", "monitor", [sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGALRM)"]),
+        ("network", "network", [sys.executable, "-c", "pass"]),
+    ])
+    outcome = launcher.wait(drain_timeout=120)
+    assert outcome.codes["monitor"] == -14 and outcome.alarmed == ["monitor"]
+    assert outcome.exit_code == 0 and outcome.killed == []
