@@ -20,7 +20,7 @@ def test_a_child_left_after_the_network_ended_is_killed_and_named():
     launcher = _launcher_with([
         ("monitor", "monitor", [sys.executable, "-c", "pass"]),
         ("network", "network", [sys.executable, "-c", "pass"]),
-        ("agents0", "agents", [sys.executable, "-c", "import time; time.sleep(600)"]),
+        ("agents0", "agents", [sys.executable, "-c", "import signal; signal.pause()"]),  # never ends
     ])
     outcome = launcher.wait(drain_timeout=0.5)
     assert outcome.lingered == ["agents0"] == outcome.killed
@@ -31,7 +31,7 @@ def test_a_child_left_after_the_network_ended_is_killed_and_named():
 
 def test_children_that_end_within_the_drain_are_not_killed():
     launcher = _launcher_with([
-        ("monitor", "monitor", [sys.executable, "-c", "import time; time.sleep(0.3)"]),
+        ("monitor", "monitor", [sys.executable, "-c", "pass"]),
         ("network", "network", [sys.executable, "-c", "raise SystemExit(3)"]),
     ])
     outcome = launcher.wait(drain_timeout=120)
